@@ -35,9 +35,16 @@ def seed() -> vn.VerticalParams:
     return vn.load_vertical_params(ROOT / "config" / "vertical_1to1.yaml")
 
 
-def _inputs(case: LiftCase, ht: float, sway: HarmonicSway | None = None) -> LiftInputs:
+@pytest.fixture(scope="module")
+def seed2() -> vn.VerticalParams:
+    """2:1, a car pulley and a counterweight pulley, finite end terminals."""
+    return vn.load_vertical_params(ROOT / "config" / "vertical_2to1.yaml")
+
+
+def _inputs(case: LiftCase, ht: float, sway: HarmonicSway | None = None, roping: int = 1) -> LiftInputs:
     sway = sway or HarmonicSway(0.0, 0.3, 0.0, 0.25)
-    return LiftInputs(case, ShaftGeometry(case.installation.geometry), Stationary(ht), sway, CubicModeShape())
+    shaft = ShaftGeometry(case.installation.geometry, roping)
+    return LiftInputs(case, shaft, Stationary(ht), sway, CubicModeShape())
 
 
 def _vertical_hz(model: RopeCarModel, inputs: LiftInputs) -> np.ndarray:
@@ -55,7 +62,8 @@ def _stiff(seed: vn.VerticalParams, k: float = 1e14) -> vn.VerticalParams:
         seed.passengers, body_stiffness_n_m=3 * k, shoe_stiffness_n_m=3 * k, floor_stiffness_n_m=3 * k
     )
     bb = dataclasses.replace(seed.brake_buffer, brake_stiffness_n_m=k)
-    return dataclasses.replace(seed, mounts=mounts, passengers=pas, brake_buffer=bb)
+    roping = dataclasses.replace(seed.roping, end_stiffness_car_n_m=math.inf, end_stiffness_cw_n_m=math.inf)
+    return dataclasses.replace(seed, mounts=mounts, passengers=pas, brake_buffer=bb, roping=roping)
 
 
 def test_end_coefficients_reproduce_the_integer_incidences(case):
@@ -99,32 +107,36 @@ def test_brake_on_stiff_blocks_reduce_to_the_thesis_three_masses(case, seed):
 def _reference(
     case: LiftCase, seed: vn.VerticalParams, ht: float, brake: bool
 ) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, np.ndarray]:
-    """Independent assembly: seed 001's ``assemble`` (slings, masses, mounts, passengers, brake,
-    lumped sling mass and its element dampers, at the rope model's sling lengths) plus the
-    thesis compensating sheave on two separate compensating falls (half of each fall's mass
-    lumped on each of its ends, dashpots 2 ζ_long sqrt(k m_CS)). Returns names, M, C, K."""
+    """Independent assembly: seed 001's ``assemble`` (slings with their terminals and pulleys in
+    series, masses, pulley inertias, mounts, passengers, brake, lumped sling mass and its element
+    dampers, at the rope model's sling lengths n L_1, n L_4) plus the thesis compensating sheave on
+    two separate compensating falls (half of each fall's mass lumped on each of its ends, dashpots
+    2 ζ_long sqrt(k m_CS)). Returns names, M, C, K."""
     inst = case.installation
-    lengths = ShaftGeometry(inst.geometry).motion(ht, 0.0, 0.0).length_m
+    n = seed.roping.ratio
+    lengths = ShaftGeometry(inst.geometry, n).motion(ht, 0.0, 0.0).length_m
     vp = harmonised_vertical(seed, case)
-    h = 1.0  # seed 001's car at y = 0 of a 1 m travel: l_f = s0f + h, l_c = s0c
+    h = 1.0  # seed 001's car at y = 0 of a 1 m travel: l_f = s0f + n h, l_c = s0c
     vp = dataclasses.replace(
         vp,
-        installation=dataclasses.replace(vp.installation, travel_m=h, s0_car_m=lengths[0] - h, s0_cw_m=lengths[3]),
+        installation=dataclasses.replace(
+            vp.installation, travel_m=h, s0_car_m=n * (lengths[0] - h), s0_cw_m=n * lengths[3]
+        ),
     )
     sys = vn.assemble(vp, 0.0, brake_engaged=brake)
     l_f, l_c = vn.sling_lengths_m(vp, 0.0)
-    assert (l_f, l_c) == pytest.approx((lengths[0], lengths[3]), rel=1e-12)
-    n = len(sys.dof_names)
+    assert (l_f, l_c) == pytest.approx((n * lengths[0], n * lengths[3]), rel=1e-12)
+    n_dof = len(sys.dof_names)
     names = (*sys.dof_names, "y_cs_m")
-    M, C, K = (np.zeros((n + 1, n + 1)) for _ in range(3))
-    M[:n, :n], C[:n, :n], K[:n, :n] = sys.mass_kg, sys.damping_n_s_m, sys.stiffness_n_m
-    fr, cw, cs = names.index("y_fr_m"), names.index("y_cw_m"), n
+    M, C, K = (np.zeros((n_dof + 1, n_dof + 1)) for _ in range(3))
+    M[:n_dof, :n_dof], C[:n_dof, :n_dof], K[:n_dof, :n_dof] = sys.mass_kg, sys.damping_n_s_m, sys.stiffness_n_m
+    fr, cw, cs = names.index("y_fr_m"), names.index("y_cw_m"), n_dof
     comp = inst.compensating
     ea = comp.count * comp.axial_stiffness_one_rope_n
     rho = comp.count * comp.mass_per_length_kg_m
     M[cs, cs] += inst.comp_sheave_kg
     for top, length in ((fr, lengths[1]), (cw, lengths[2])):
-        b = np.zeros(n + 1)
+        b = np.zeros(n_dof + 1)
         b[top], b[cs] = 1.0, -1.0
         K += ea / length * np.outer(b, b)
         C += 2.0 * inst.vertical_damping_ratio * math.sqrt(ea / length * inst.comp_sheave_kg) * np.outer(b, b)
@@ -200,9 +212,9 @@ def test_static_equilibrium_and_free_bodies(case, seed):
     assert k_pa * (q[d["y_pa_m"]] - q[d["y_ca_m"]]) == pytest.approx(-dw, rel=1e-9)
     assert k_ca * (q[d["y_ca_m"]] - q[d["y_fr_m"]]) == pytest.approx(-dw, rel=1e-9)
     fr = inputs.frame(0.0)
-    nea = params.n_ropes * params.ea_one_rope_n
+    # tension changes, N: axial stiffness (ropes in series with the terminals) times the sling elongation
     u = q
-    dT = nea * (u @ model._top_coef - u @ model._bot_coef) / fr.length_m  # tension changes, N
+    dT = model.axial_stiffness_n_m(fr) * (u @ model._top_coef - u @ model._bot_coef)
     assert dT[0] > 0.0  # the car side carries more
     # machine on its silent blocks: both suspension falls pull it down
     k_ma = vp.mounts.machine_stiffness_n_m
@@ -214,14 +226,15 @@ def test_static_equilibrium_and_free_bodies(case, seed):
     assert k_ma * q[d["y_ma_m"]] == pytest.approx(-dw, rel=1e-9)
 
 
-def test_car_body_responds_at_twice_the_sway_frequency(case, seed):
+@pytest.mark.parametrize("roping", [1, 2])
+def test_car_body_responds_at_twice_the_sway_frequency(case, seed, seed2, roping):
     """Sway at Ω drives the coupled vertical structure at 2Ω: the car body (on its isolation
     blocks) as well as the frame. Car parked at 84 m, a third of the thesis sway (as in
-    test_physics_published's thesis-model check)."""
+    test_physics_published's thesis-model check); 1:1 and 2:1."""
     c = case.with_options(n_modes=4, nonlinear=True, vertical=True, guides="on")
     sway = HarmonicSway(0.30, 0.30, 0.35 / 3.0, 0.25, ramp_s=10.0)
-    model = RopeCarModel(lift_params_nroping(c, seed, True))
-    inputs = _inputs(c, 84.0, sway)
+    model = RopeCarModel(lift_params_nroping(c, seed if roping == 1 else seed2, True))
+    inputs = _inputs(c, 84.0, sway, roping=roping)
     res = simulate(model, inputs, 120.0, out_dt_s=0.05, dt_s=0.02)
     sel = res.t_s >= 40.0
     ca = model.vert_base + model.params.vertical_names.index("y_ca_m")
@@ -230,14 +243,15 @@ def test_car_body_responds_at_twice_the_sway_frequency(case, seed):
     spec = np.abs(np.fft.rfft(x))
     f = np.fft.rfftfreq(x.size, 0.05)
     peak = float(f[np.argmax(spec)])
-    print(f"car body vertical spectrum peak {peak:.4f} Hz, amplitude {np.ptp(res.q[sel, ca]) / 2:.3e} m")
+    print(f"{roping}:1 car body vertical spectrum peak {peak:.4f} Hz, amplitude {np.ptp(res.q[sel, ca]) / 2:.3e} m")
     assert peak == pytest.approx(0.60, abs=0.013)
 
 
-def test_energy_conserved_undamped_stationary_linear(case, seed):
-    """Undamped, stationary, linear: the midpoint rule keeps ½ vᵀMv + ½ qᵀKq."""
+@pytest.mark.parametrize("roping", [1, 2])
+def test_energy_conserved_undamped_stationary_linear(case, seed, seed2, roping):
+    """Undamped, stationary, linear: the midpoint rule keeps ½ vᵀMv + ½ qᵀKq (1:1 and 2:1)."""
     c = case.with_options(n_modes=3, nonlinear=False, vertical=True, guides="on")
-    p = lift_params_nroping(c, seed, True)
+    p = lift_params_nroping(c, seed if roping == 1 else seed2, True)
     p = dataclasses.replace(
         p,
         lateral_damping_ratio=np.zeros_like(p.lateral_damping_ratio),
@@ -245,7 +259,7 @@ def test_energy_conserved_undamped_stationary_linear(case, seed):
         vertical_section_damping=np.zeros_like(p.vertical_section_damping),
     )
     model = RopeCarModel(p)
-    inputs = _inputs(c, 84.0)
+    inputs = _inputs(c, 84.0, roping=roping)
     mats, _ = model.matrices(inputs.frame(0.0))
     assert np.max(np.abs(mats.C)) == 0.0
     rng = np.random.default_rng(7)
@@ -285,6 +299,219 @@ def test_config_switch(tmp_path, case):
     model, _ = build_lift(c, Stationary(10.0), HarmonicSway(0.0, 0.3, 0.0, 0.25), CubicModeShape(), False)
     assert model.params.vertical_names[:3] == ("y_fr_m", "y_cs_m", "y_cw_m")
     assert model.n_vert == 7
-    two = vn.load_vertical_params(ROOT / "config" / "vertical_2to1.yaml")
-    with pytest.raises(ConfigError, match="ratio"):
-        lift_params_nroping(c, two, False)
+    for key, value in (("vertical_drive", "speed_controller"), ("speed_controller_bandwidth_hz", 2.0)):
+        thesis = yaml.safe_load(doc)
+        thesis["scenario"]["model"][key] = value
+        with pytest.raises(ConfigError, match=f"{key}.*needs vertical_model: seed001"):
+            parse_case(thesis, "x")
+    data["scenario"]["model"]["vertical_drive"] = "brake"
+    (tmp_path / "case.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match="vertical_drive = 'brake': must be one of held, free, speed_controller"):
+        load_lift_case(tmp_path / "case.yaml")
+
+
+# ---------------------------------------------------------------------------- n:1 roping, terminals, pulleys
+
+
+@pytest.mark.parametrize(("ht", "brake"), [(0.0, True), (84.0, True), (236.0, True), (84.0, False)])
+def test_nroping_matrices_and_frequencies_equal_seed001(case, seed2, ht, brake):
+    """2:1 with a car and a counterweight pulley (stiffness from the axle, wrap π, inertia in
+    M(1,1)) and finite end terminals: the coupled vertical block equals seed 001's assembly
+    element by element, so do its natural frequencies."""
+    params = lift_params_nroping(case, seed2, False, sheave="held" if brake else "free")
+    model = RopeCarModel(params)
+    mats, _ = model.matrices(_inputs(case, ht, roping=2).frame(0.0))
+    vb = model.vert_base
+    names, M, C, K = _reference(case, seed2, ht, brake)
+    perm = [names.index(nm) for nm in params.vertical_names]
+    sub = np.ix_(perm, perm)
+    for got, ref in ((mats.M, M), (mats.C, C), (mats.K, K)):
+        np.testing.assert_allclose(got[vb:, vb:], ref[sub], rtol=1e-9, atol=1e-9 * np.max(np.abs(ref)))
+    f = _vertical_hz(model, _inputs(case, ht, roping=2))
+    w2 = sla.eigh(K, M, eigvals_only=True)
+    ref_hz = np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * math.pi)
+    print(f"2:1 ht = {ht} m, brake {brake}: coupled {np.round(f[:5], 4)} Hz; seed 001 {np.round(ref_hz[:5], 4)}")
+    np.testing.assert_allclose(f, ref_hz, rtol=1e-6, atol=1e-6)
+
+
+def test_nroping_series_elements_soften_the_slings(case, seed2):
+    """The terminals and pulleys are in series with the ropes: the slings' axial stiffness is
+    1 / (n L / (n_R EA) + 1 / (n_R k_end) + 1 / k_pulley), below the bare ropes' n_R EA / (n L)."""
+    params = lift_params_nroping(case, seed2, False)
+    model = RopeCarModel(params)
+    fr = _inputs(case, 84.0, roping=2).frame(0.0)
+    k = model.axial_stiffness_n_m(fr)
+    r = seed2.roping
+    susp = case.installation.suspension
+    pulley = {p.side: p.stiffness_n_m for p in r.diverter_pulleys}
+    for i, side, k_end in ((0, "car", r.end_stiffness_car_n_m), (3, "cw", r.end_stiffness_cw_n_m)):
+        rope = susp.count * susp.axial_stiffness_one_rope_n / (2.0 * fr.length_m[i])
+        expect = 1.0 / (1.0 / rope + 1.0 / (susp.count * k_end) + 1.0 / pulley[side])
+        assert k[i] == pytest.approx(expect, rel=1e-12)
+        assert k[i] < rope
+    comp = case.installation.compensating
+    for i in (1, 2):
+        assert k[i] == pytest.approx(comp.count * comp.axial_stiffness_one_rope_n / fr.length_m[i], rel=1e-12)
+
+
+def test_nroping_rigid_travel_strains_no_sling(case, seed2):
+    """Table 1, αR / y_FR = n in steady running: the rigid travel (αR, y_FR, y_CA, y_PA, y_CW) =
+    (n, 1, 1, 1, −1) leaves both suspension slings' elongations at zero."""
+    params = lift_params_nroping(case, seed2, False)
+    names = params.vertical_names
+    rigid = dict(zip(vn.dof_names(seed2), vn.rigid_travel_mode(seed2), strict=True))
+    r = np.array([rigid.get(nm, 0.0) for nm in names])
+    assert rigid["alpha_r_m"] == 2.0
+    assert params.vertical_top_coef is not None and params.vertical_bot_coef is not None
+    elong = r @ (params.vertical_top_coef - params.vertical_bot_coef)
+    np.testing.assert_allclose(elong[[0, 3]], 0.0, atol=1e-15)
+    assert abs(elong[1]) == 1.0  # the compensating ropes (1:1, not slipping round their sheave) are strained
+
+
+def test_nroping_free_bodies(case, seed2):
+    """2:1: an extra passenger weight ΔW is carried as the free bodies require. The car hangs in
+    two falls (the frame takes 2 ΔT of the sling's tension change ΔT, less the compensating rope's
+    share), the bedplate carries all four falls' tops, the brake the rim's tension difference."""
+    params = lift_params_nroping(case, seed2, True)
+    model = RopeCarModel(params)
+    inputs = _inputs(case, 84.0, roping=2)
+    fr = inputs.frame(0.0)
+    x = np.zeros(2 * model.n_dof)
+    np.testing.assert_allclose(model.rhs(0.0, x, inputs), 0.0, atol=1e-12)
+    mats, _ = model.matrices(fr)
+    vb, nv = model.vert_base, model.n_vert
+    d = {nm: i for i, nm in enumerate(params.vertical_names)}
+    dw = 75.0 * G
+    f = np.zeros(nv)
+    f[d["y_pa_m"]] = -dw
+    q = np.linalg.solve(mats.K[vb:, vb:], f)
+    vp = harmonised_vertical(seed2, case)
+    dT = model.axial_stiffness_n_m(fr) * (q @ model._top_coef - q @ model._bot_coef)  # all ropes, N
+    k_ca = vp.mounts.car_stiffness_n_m
+    assert k_ca * (q[d["y_ca_m"]] - q[d["y_fr_m"]]) == pytest.approx(-dw, rel=1e-9)
+    # frame: body load ΔW down, two falls of the car sling up, the compensating rope's change down
+    assert 2.0 * dT[0] - dT[1] == pytest.approx(dw, rel=1e-9)
+    k_ma = vp.mounts.machine_stiffness_n_m
+    assert k_ma * q[d["y_ma_m"]] == pytest.approx(-2.0 * (dT[0] + dT[3]), rel=1e-9)
+    k_br = vp.brake_buffer.brake_stiffness_n_m
+    assert k_br * q[d["alpha_r_m"]] == pytest.approx(-(dT[0] - dT[3]), rel=1e-9)
+    assert k_ma * q[d["y_ma_m"]] == pytest.approx(-dw, rel=1e-9)
+
+
+def _slope_stretch_m(model: RopeCarModel, fr, x_ext: np.ndarray) -> np.ndarray:
+    """S_i = ½ ∫ (V_z² + W_z²) dz of every section, by 64-point Gauss–Legendre on the
+    basis's own derivative (chord + sines, written out here, not the model's A0)."""
+    nm = model.params.n_modes
+    a = x_ext[model.ext]  # (plane, section, [top, a_1..a_N, bottom])
+    xg, wg = np.polynomial.legendre.leggauss(64)
+    sg, wg = 0.5 * (xg + 1.0), 0.5 * wg
+    k = np.arange(1, nm + 1)
+    ones = np.ones((sg.size, 1))
+    dphi = np.concatenate([-ones, np.pi * k * np.cos(np.pi * np.outer(sg, k)), ones], axis=1)
+    us = a @ dphi.T  # dU/ds, (2, n_sec, n_s)
+    return (us**2 * wg).sum(axis=(0, 2)) / (2.0 * fr.length_m)
+
+
+def test_nroping_stretching_is_conservative(case, seed2):
+    """The stretching forces of the 2:1 model (slings n L long, terminals and pulleys in series) are
+    −∇ of V = Σ ½ k_i δ_i², δ_i = (t_i − b_i)·u + S_i, with k_i and S_i computed here independently;
+    the model's Jacobian is the finite-difference derivative of its force."""
+    c = case.with_options(n_modes=3, nonlinear=True, vertical=True, guides="on")
+    params = lift_params_nroping(c, seed2, True)
+    model = RopeCarModel(params)
+    inputs = _inputs(c, 84.0, HarmonicSway(0.3, 0.3, 0.1, 0.25), roping=2)
+    fr = inputs.frame(2.0)
+    _, bnd = model.matrices(fr)
+    vb, nv = model.vert_base, model.n_vert
+    r = seed2.roping
+    susp, comp = c.installation.suspension, c.installation.compensating
+    pulley = {p.side: p.stiffness_n_m for p in r.diverter_pulleys}
+    L = fr.length_m
+    k_ax = np.array(
+        [
+            1.0 / (2 * L[0] / (susp.count * susp.axial_stiffness_one_rope_n)
+                   + 1.0 / (susp.count * r.end_stiffness_car_n_m) + 1.0 / pulley["car"]),
+            comp.count * comp.axial_stiffness_one_rope_n / L[1],
+            comp.count * comp.axial_stiffness_one_rope_n / L[2],
+            1.0 / (2 * L[3] / (susp.count * susp.axial_stiffness_one_rope_n)
+                   + 1.0 / (susp.count * r.end_stiffness_cw_n_m) + 1.0 / pulley["cw"]),
+        ]
+    )  # fmt: skip
+    tb = params.vertical_top_coef - params.vertical_bot_coef
+
+    def potential(q: np.ndarray) -> float:
+        x_ext = model.extended(q, bnd)
+        delta = q[vb:] @ tb + _slope_stretch_m(model, fr, x_ext)
+        return float(0.5 * np.sum(k_ax * delta**2))
+
+    def force(q: np.ndarray) -> np.ndarray:
+        out = model.nonlinear_force(fr, model.extended(q, bnd))
+        out[vb:] -= np.einsum("i,ai,bi,b->a", k_ax, tb, tb, q[vb:])  # the linear vertical part lives in K
+        return out
+
+    rng = np.random.default_rng(3)
+    q = np.zeros(model.n_dof)
+    q[:vb] = rng.normal(scale=0.05, size=vb)
+    q[vb:] = rng.normal(scale=2e-4, size=nv)
+    assert model.strains(fr, model.extended(q, bnd))[0].min() > model.strain_floor(fr).max()  # nothing slack
+    f = force(q)
+    grad = np.zeros(model.n_dof)
+    jac = np.zeros((model.n_dof, model.n_dof))
+    f_nl = lambda qq: model.nonlinear_force(fr, model.extended(qq, bnd))  # noqa: E731
+    for j in range(model.n_dof):
+        h = 1e-6 if j < vb else 1e-8
+        e = np.zeros(model.n_dof)
+        e[j] = h
+        grad[j] = (potential(q + e) - potential(q - e)) / (2 * h)
+        jac[:, j] = (f_nl(q + e) - f_nl(q - e)) / (2 * h)
+    print(f"max |F + grad V| / max |F| = {np.max(np.abs(f + grad)) / np.max(np.abs(f)):.2e}")
+    np.testing.assert_allclose(f, -grad, rtol=1e-6, atol=1e-7 * np.max(np.abs(f)))
+    J = model.nonlinear_jacobian(fr, model.extended(q, bnd))
+    np.testing.assert_allclose(J, jac, rtol=1e-5, atol=1e-6 * np.max(np.abs(J)))
+
+
+def test_speed_controller_drive(case, seed2):
+    """vertical_drive speed_controller: the PI loop on the elastic αR is a damper kp / R and a
+    spring ki / R on the sheave periphery (default gains: critically damped at the bandwidth)."""
+    free = lift_params_nroping(case, seed2, False, sheave="free")
+    ctl = lift_params_nroping(case, seed2, False, sheave="speed_controller", gains=(2.0e3, 3.0e4))
+    a = free.vertical_names.index("alpha_r_m")
+    r_m = seed2.installation.sheave_radius_m
+    dk = ctl.vertical_extra_K - free.vertical_extra_K
+    dc = ctl.vertical_extra_C - free.vertical_extra_C
+    expect_k, expect_c = np.zeros_like(dk), np.zeros_like(dc)
+    expect_k[a, a], expect_c[a, a] = 3.0e4 / r_m, 2.0e3 / r_m
+    np.testing.assert_allclose(dk, expect_k, atol=1e-9)
+    np.testing.assert_allclose(dc, expect_c, atol=1e-9)
+    kp, ki, m_eq = vn.speed_controller_gains(seed2, 1.5)
+    w = 2 * math.pi * 1.5
+    assert (kp, ki) == pytest.approx((2 * w * r_m * m_eq, w * w * r_m * m_eq), rel=1e-12)
+    # config keys: bandwidth-tuned by default, explicit gains win
+    c = case.with_options(vertical_drive="speed_controller", speed_controller_kp_nm_s_per_m=5.0e3)
+    tuned = lift_params_nroping(c, seed2, False)
+    assert tuned.vertical_extra_C[a, a] - free.vertical_extra_C[a, a] == pytest.approx(5.0e3 / r_m, rel=1e-12)
+    assert tuned.vertical_extra_K[a, a] - free.vertical_extra_K[a, a] == pytest.approx(ki / r_m, rel=1e-12)
+
+
+def test_nroping_case_builds_2to1_lateral_geometry(tmp_path, case):
+    """A case with vertical_model seed001 and a 2:1 vertical config: the model's inputs run the
+    sheave falls at twice the car speed and with half the 1:1 tension (Table 1, rope tension
+    ratio 1/n, rope weight aside)."""
+    from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
+
+    c2 = case.with_options(vertical_model="seed001", vertical_config=str(ROOT / "config" / "vertical_2to1.yaml"))
+    trip = SCurveTrip.plan(10.0, 200.0, DriveLimits(4.0, 1.0, 1.0), t0_s=0.0)
+    _, inputs = build_lift(c2, trip, HarmonicSway(0.0, 0.3, 0.0, 0.25), CubicModeShape(), True)
+    _, inputs1 = build_lift(case, trip, HarmonicSway(0.0, 0.3, 0.0, 0.25), CubicModeShape(), True)
+    t = 20.0
+    fr, fr1 = inputs.frame(t), inputs1.frame(t)
+    v = trip.sample(t)[1]
+    assert v > 1.0
+    np.testing.assert_allclose(fr.w_m_s, [2 * v, v, -v, -2 * v], rtol=1e-12)
+    np.testing.assert_allclose(fr.length_m, fr1.length_m, rtol=1e-12)
+    np.testing.assert_allclose(fr.length_rate_m_s, fr1.length_rate_m_s, rtol=1e-12)
+    inst = case.installation
+    rope_w = inst.suspension.mass_per_length_kg_m * (G + trip.sample(t)[2]) * fr.length_m[0]
+    assert fr.tension_bot_n[0] * 2 == pytest.approx(fr1.tension_bot_n[0], rel=1e-12)
+    assert fr.tension_top_n[0] - fr.tension_bot_n[0] == pytest.approx(rope_w, rel=1e-9)
+    np.testing.assert_allclose(fr.tension_top_n[[1, 2]], fr1.tension_top_n[[1, 2]], rtol=1e-12)

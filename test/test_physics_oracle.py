@@ -101,8 +101,15 @@ def test_rig_frequencies_match_fd(rig_dict):
         assert rel.max() < 0.01
 
 
-def test_moving_car_history_matches_fd(highrise_dict):
+@pytest.mark.parametrize("roping", [1, 2])
+def test_moving_car_history_matches_fd(highrise_dict, roping):
     """Car-side suspension rope while the car travels 20 → 150 m at 4 m/s through its 0.30 Hz resonance.
+
+    ``roping`` 2: the same shaft with 2:1 roping. Section 1 is then the fall
+    over the traction sheave: its rope runs at w = 2 v (while its length still
+    changes at −v) and carries half the 1:1 tension (Table 1, 1/n), so the
+    resonance is met at another car height; the oracle gets w = 2 v and the
+    2:1 tensions, the model the 2:1 shaft geometry.
 
     Model: lift with nonlinear and vertical off, guides off (the car end
     follows the building, ξ(ht)), undamped, N = 4, dt = 10 ms. Oracle:
@@ -122,7 +129,7 @@ def test_moving_car_history_matches_fd(highrise_dict):
         highrise_dict["installation"][key]["lateral_damping_ratio"] = 0.0
     case = _lift(highrise_dict, n_modes=4, nonlinear=False, vertical=False, guides="off")
     inst = case.installation
-    shaft = ShaftGeometry(inst.geometry)
+    shaft = ShaftGeometry(inst.geometry, roping)
     shape = CubicModeShape()
     sway = HarmonicSway(0.9, 0.30, 0.35, 0.25, ramp_s=5.0)
     trip = SCurveTrip.plan(20.0, 150.0, DriveLimits(4.0, 1.8, 1.8), t0_s=5.0)
@@ -132,7 +139,7 @@ def test_moving_car_history_matches_fd(highrise_dict):
 
     def tension(s: np.ndarray, t: float) -> np.ndarray:
         ht, _, a, _ = trip.sample(t)
-        ten = quasi_static_tensions(inst, shaft.lengths_m(ht), a)
+        ten = quasi_static_tensions(inst, shaft.lengths_m(ht), a, roping_ratio=roping)
         return ten.top_n[0] + (ten.bottom_n[0] - ten.top_n[0]) * np.asarray(s)
 
     def v_top(t: float) -> tuple[float, float, float]:
@@ -153,13 +160,15 @@ def test_moving_car_history_matches_fd(highrise_dict):
     times = np.arange(0.0, t_end, 0.1)
     s_out = np.array([0.25, 0.5])
     fd = simulate_moving_string_fd(
-        lambda t: h0, lambda t: trip.sample(t)[0], lambda t: trip.sample(t)[1], lambda t: trip.sample(t)[2],
+        lambda t: h0, lambda t: trip.sample(t)[0],
+        lambda t: roping * trip.sample(t)[1], lambda t: roping * trip.sample(t)[2],
         tension, m, 0.0, lambda t: v_top(t)[0], lambda t: v_bot(t)[0], t_end, times, s_out,
         n_points=100, rtol=1e-8, atol=1e-10,
         z_top_derivs_fn=lambda t: (h0, 0.0, 0.0), z_bot_derivs_fn=lambda t: trip.sample(t)[:3],
         v_top_derivs_fn=v_top, v_bot_derivs_fn=v_bot,
     )  # fmt: skip
     model, inputs = build_lift(case, trip, sway, shape, moving=True)
+    inputs.shaft = shaft  # the 2:1 lateral geometry (build_lift takes it from a seed-001 vertical config)
     assert model.n_junctions == (0, 0)
     res = simulate(model, inputs, t_end, out_dt_s=0.1, dt_s=0.01)
     n = min(len(times), len(res.t_s))
@@ -172,7 +181,7 @@ def test_moving_car_history_matches_fd(highrise_dict):
     )
     err = np.abs(v - fd[:n]).max(axis=0) / np.abs(fd[:n]).max(axis=0)
     print(
-        f"moving car 20->150 m at 4 m/s: max|V_FD| = {np.abs(fd).max(axis=0)} m, "
+        f"{roping}:1, moving car 20->150 m at 4 m/s: max|V_FD| = {np.abs(fd).max(axis=0)} m, "
         f"max|dV|/max|V| at s = 0.25, 0.5: {err}"
     )
     assert np.abs(fd[:n, 1]).max() > 1.0  # the passage through resonance is really in the history

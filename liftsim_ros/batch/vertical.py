@@ -100,21 +100,6 @@ class VerticalSummary:
         return "\n".join(lines)
 
 
-def _rigid_mode(params: vn.VerticalParams) -> np.ndarray:
-    """Displacement of every active DOF per metre of car travel (rigid, nothing strained)."""
-    n = params.roping.ratio
-    full = {
-        "alpha_r_m": float(n),
-        "y_ma_m": 0.0,
-        "y_fr_m": 1.0,
-        "y_ca_m": 1.0,
-        "y_pa_m": 1.0,
-        "y_cw_m": -1.0,
-        "y_cs_m": 0.0,
-    }
-    return np.array([full[name] for name in vn.dof_names(params)])
-
-
 def simulate_vertical(
     params: vn.VerticalParams,
     opts: VerticalRunOptions,
@@ -132,10 +117,7 @@ def simulate_vertical(
         0.0, travel, DriveLimits(opts.v_max_m_s, opts.a_max_m_s2, opts.j_max_m_s3), opts.start_delay_s
     )
     t_end = opts.duration_s if opts.duration_s is not None else trip.t_end_s + opts.settle_s
-    rigid = _rigid_mode(params)
-    m_eq = float(rigid @ vn.assemble(params, 0.5 * travel).mass_kg @ rigid) / n**2
-    w = 2.0 * math.pi * opts.bandwidth_hz
-    kp, ki = 2.0 * w * r_m * m_eq, w * w * r_m * m_eq
+    kp, ki, m_eq = vn.speed_controller_gains(params, opts.bandwidth_hz)
     ctl = vn.SpeedController(
         position_setpoint_m=lambda t: n * trip.sample(t)[0],
         velocity_setpoint_m_s=lambda t: n * trip.sample(t)[1],

@@ -2,8 +2,8 @@
 the vertical DOFs off, the thesis's three masses, and the seed-001 structure
 coupled to the rope model (:mod:`liftsim_ros.physics.coupled_vertical`).
 
-The trip is :mod:`liftsim_ros.bench.speed`'s: the thesis high-rise lift, 236 m
-at 4 m/s (a = j = 1.8), harmonic thesis sway, nonlinear stretching, guides off
+The trip is :mod:`liftsim_ros.bench.speed`'s: the thesis high-rise lift (or the
+same shaft roped 2:1), 236 m at 4 m/s (a = j = 1.8), harmonic thesis sway, nonlinear stretching, guides off
 while travelling. Each variant runs the modal stepper at its default step
 (0.1 s, error-controlled sub-steps) and, as a reference, at an eighth of it (12.5 ms); the error is the
 largest difference of the rope displacement relative to the walls (V − ξ at
@@ -28,8 +28,10 @@ from liftsim_ros.physics.coupled_vertical import lift_params_nroping
 from liftsim_ros.physics.model import RopeCarModel
 from liftsim_ros.physics.vertical_nroping import load_vertical_params
 
-DEFAULT_VERTICAL_CONFIG = Path(__file__).resolve().parent.parent.parent / "config" / "vertical_1to1.yaml"
-VARIANTS: tuple[str, ...] = ("off", "thesis", "seed001", "seed001_modal")
+CONFIG_DIR = Path(__file__).resolve().parent.parent.parent / "config"
+DEFAULT_VERTICAL_CONFIG = CONFIG_DIR / "vertical_1to1.yaml"
+VERTICAL_2TO1 = CONFIG_DIR / "vertical_2to1.yaml"
+VARIANTS: tuple[str, ...] = ("off", "thesis", "seed001", "seed001_modal", "seed001_2to1", "seed001_2to1_speed")
 
 
 def run_vertical_bench(
@@ -42,8 +44,11 @@ def run_vertical_bench(
     """One dict per variant: DOFs, steps, wall time, RTF, errors.
 
     Variants: ``off`` (``vertical: false``), ``thesis`` (three masses),
-    ``seed001`` (coupled, seed-001 element dampers) and ``seed001_modal``
-    (coupled, modal ζ_long damping instead).
+    ``seed001`` (coupled, seed-001 element dampers), ``seed001_modal``
+    (coupled, modal ζ_long damping instead), ``seed001_2to1`` (the same shaft
+    roped 2:1 with ``config/vertical_2to1.yaml``: pulleys and terminals in
+    series, sheave falls at 2 v, sheave held) and ``seed001_2to1_speed`` (that,
+    with the PI speed controller on the sheave).
     """
     base = load_lift_case(config)
     vcfg = Path(vertical_config) if vertical_config is not None else DEFAULT_VERTICAL_CONFIG
@@ -55,6 +60,11 @@ def run_vertical_bench(
             case = base.with_options(vertical=False, vertical_model="thesis", vertical_config=None)
         elif variant == "thesis":
             case = base.with_options(vertical=True, vertical_model="thesis", vertical_config=None)
+        elif variant.startswith("seed001_2to1"):
+            drive = "speed_controller" if variant.endswith("_speed") else "held"
+            case = base.with_options(
+                vertical=True, vertical_model="seed001", vertical_config=str(VERTICAL_2TO1), vertical_drive=drive
+            )
         else:
             case = base.with_options(vertical=True, vertical_model="seed001", vertical_config=str(vcfg))
         model, inputs, t_end = _build(case, n_modes)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -29,6 +29,9 @@ from liftsim_ros.physics.model import (
 )
 from liftsim_ros.physics.sway import F, xi_at_moving_point
 from liftsim_ros.physics.tension import quasi_static_tensions
+
+if TYPE_CHECKING:
+    from liftsim_ros.physics.vertical_nroping import VerticalParams
 
 
 class CarMotion(Protocol):
@@ -76,7 +79,7 @@ class LiftInputs:
         inst = self.case.installation
         ht, v, a, j = self.motion.sample(t_s)
         mo = self.shaft.motion(ht, v, a)
-        ten = quasi_static_tensions(inst, mo.length_m, a)
+        ten = quasi_static_tensions(inst, mo.length_m, a, roping_ratio=self.shaft.roping_ratio)
         sway = np.asarray(self.sway.sample(t_s), dtype=float)
         z = np.stack([mo.z_top_m, mo.z_top_m - mo.length_m], axis=1)
         zd = np.stack([mo.z_top_rate_m_s, mo.z_top_rate_m_s - mo.length_rate_m_s], axis=1)
@@ -150,21 +153,40 @@ def resolve_guides(case: LiftCase, moving: bool) -> bool:
     return mode == "on" or (mode == "auto" and not moving)
 
 
+def case_vertical(case: LiftCase) -> VerticalParams | None:
+    """The seed-001 vertical installation of a case with ``vertical_model: seed001``, else None."""
+    opts = case.scenario.model
+    if opts.vertical_model != "seed001" or opts.vertical_config is None:
+        return None
+    from liftsim_ros.physics.vertical_nroping import load_vertical_params
+
+    return load_vertical_params(opts.vertical_config)
+
+
+def case_shaft(case: LiftCase, vertical: VerticalParams | None = None) -> ShaftGeometry:
+    """The shaft geometry of a case, with the seed-001 roping ratio when it has one."""
+    vertical = vertical if vertical is not None else case_vertical(case)
+    return ShaftGeometry(case.installation.geometry, 1 if vertical is None else vertical.roping.ratio)
+
+
+def case_params(case: LiftCase, guides_on: bool, vertical: VerticalParams | None = None) -> ModelParams:
+    """Model constants of a case: the thesis vertical masses, or seed 001's structure (coupled)."""
+    vertical = vertical if vertical is not None else case_vertical(case)
+    if vertical is None:
+        return lift_params(case, guides_on)
+    from liftsim_ros.physics.coupled_vertical import lift_params_nroping
+
+    return lift_params_nroping(case, vertical, guides_on)
+
+
 def build_lift(
     case: LiftCase, motion: CarMotion, sway: SwaySource, shape: ModeShape, moving: bool
 ) -> tuple[RopeCarModel, LiftInputs]:
     """The model and its inputs; ``scenario.model.vertical_model: seed001`` gives the coupled seed-001 vertical."""
     guides_on = resolve_guides(case, moving)
-    opts = case.scenario.model
-    if opts.vertical_model == "seed001" and opts.vertical_config is not None:
-        from liftsim_ros.physics.coupled_vertical import lift_params_nroping
-        from liftsim_ros.physics.vertical_nroping import load_vertical_params
-
-        params = lift_params_nroping(case, load_vertical_params(opts.vertical_config), guides_on)
-    else:
-        params = lift_params(case, guides_on)
-    model = RopeCarModel(params)
-    return model, LiftInputs(case, ShaftGeometry(case.installation.geometry), motion, sway, shape)
+    vertical = case_vertical(case)
+    model = RopeCarModel(case_params(case, guides_on, vertical))
+    return model, LiftInputs(case, case_shaft(case, vertical), motion, sway, shape)
 
 
 @dataclass

@@ -257,7 +257,11 @@ class ModelOptions:
     masses) or 'seed001' (the seed-001 vertical structure coupled to the rope
     model, :mod:`liftsim_ros.physics.coupled_vertical`), whose parameters are
     read from the YAML file ``vertical_config`` (relative paths are taken from
-    the case file's directory).
+    the case file's directory). With seed001, ``vertical_drive`` is how the
+    traction sheave follows the profile: 'held' (brake / stiff position loop,
+    default), 'free' or 'speed_controller' (PI loop; gains
+    ``speed_controller_kp_nm_s_per_m`` and ``speed_controller_ki_nm_per_m``,
+    by default tuned to ``speed_controller_bandwidth_hz``).
     """
 
     n_modes: int = 4
@@ -267,6 +271,10 @@ class ModelOptions:
     slack: str = "clip"
     vertical_model: str = "thesis"
     vertical_config: str | None = None
+    vertical_drive: str = "held"
+    speed_controller_bandwidth_hz: float = 1.5
+    speed_controller_kp_nm_s_per_m: float | None = None
+    speed_controller_ki_nm_per_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -378,9 +386,22 @@ def _model(sec: _Section) -> ModelOptions:
         slack=sec.choice("slack", ("clip", "error"), "clip"),
         vertical_model=sec.choice("vertical_model", ("thesis", "seed001"), "thesis"),
         vertical_config=_vertical_config(sec),
+        vertical_drive=sec.choice("vertical_drive", ("held", "free", "speed_controller"), "held"),
+        speed_controller_bandwidth_hz=sec.num("speed_controller_bandwidth_hz", 1.5, gt=0.0, le=50.0),
+        speed_controller_kp_nm_s_per_m=(
+            sec.num("speed_controller_kp_nm_s_per_m", ge=0.0) if sec.has("speed_controller_kp_nm_s_per_m") else None
+        ),
+        speed_controller_ki_nm_per_m=(
+            sec.num("speed_controller_ki_nm_per_m", ge=0.0) if sec.has("speed_controller_ki_nm_per_m") else None
+        ),
     )
     if opts.vertical_model == "seed001" and opts.vertical_config is None:
         raise ConfigError(sec._name("vertical_config"), None, "is required when vertical_model is seed001", sec.source)
+    seed_only = ("vertical_drive", "speed_controller_bandwidth_hz", "speed_controller_kp_nm_s_per_m",
+                 "speed_controller_ki_nm_per_m")
+    for key in seed_only:
+        if opts.vertical_model != "seed001" and sec.has(key):
+            raise ConfigError(sec._name(key), sec.raw(key, None), "needs vertical_model: seed001", sec.source)
     sec.done()
     return opts
 

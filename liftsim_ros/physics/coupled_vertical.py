@@ -1,4 +1,4 @@
-"""The seed-001 vertical structure carried by the rope model (1:1 roping).
+"""The seed-001 vertical structure carried by the rope model (1:1 or n:1 roping).
 
 :func:`lift_params_nroping` builds :class:`~liftsim_ros.physics.model.ModelParams`
 whose vertical block holds the DOFs of
@@ -25,27 +25,31 @@ counterweight)::
     y_pa_m     passengers (only if ``passengers.count > 0``)
 
 Sign conventions of the section ends (derived from the rope's free body at the
-sheave; the model's strain is e_i = (u_top − u_bot)/L_i + slope part, i.e.
-the elastic displacement of the top end minus that of the bottom end, both
-upward, over the length):
+sheave; the model's strain is the sling's elongation over its axial length,
+the rope-direction displacement of the top end minus that of the bottom end,
+both upward):
 
 - section 1 ``susp_car`` (sheave → car): the rope point leaving the sheave on
   the car side moves up with the machine (y_MA) and, when the sheave turns by
   αR in the hauling sense, the rope is pulled over the sheave: the car-side
-  rope end at the sheave moves *up* by αR. u_top = +αR + y_MA, u_bot = y_FR:
-  e_1 L_1 = αR + y_MA − y_FR, seed 001's car-sling elongation e_f for n = 1.
+  rope end at the sheave moves *up* by αR. For 1:1, u_top = +αR + y_MA,
+  u_bot = y_FR: e_1 L_1 = αR + y_MA − y_FR, seed 001's car-sling elongation.
+  For n:1 the sling has n falls of length L_1 between the machine room
+  (sheave, diverters, hitch, all on the machine's bedplate) and the car
+  pulleys: its elongation is αR + n y_MA − n y_FR (seed 001's element
+  vector), over the rope length n L_1 (``axial_length_ratio`` n).
 - section 4 ``susp_cw`` (sheave → counterweight): the same rotation pays rope
-  out towards the counterweight: its end at the sheave moves *down* by αR.
-  u_top = −αR + y_MA, u_bot = y_CW: e_4 L_4 = −αR + y_MA − y_CW (seed 001's e_c).
+  out towards the counterweight: its end at the sheave moves *down* by αR;
+  elongation −αR + n y_MA − n y_CW (seed 001's e_c).
   (With the opposite convention for αR, "positive pays out to the car side",
   both signs flip: −αR on section 1, +αR on section 4.)
 - sections 2, 3 (compensating ropes): top at the car frame / counterweight,
   bottom at the compensating sheave, exactly as in the thesis model.
 
-Check: the rigid travel (αR, y_FR, y_CA, y_PA, y_CW) = (1, 1, 1, 1, −1)
-strains neither suspension section; the tension n EA e_1 then pulls the frame
-up (−∂/∂y_FR of n EA L e²/2 = +n EA e_1) and the sheave rim down on the car
-side, as a free body of sheave and car requires.
+Check: the rigid travel (αR, y_FR, y_CA, y_PA, y_CW) = (n, 1, 1, 1, −1)
+strains neither suspension sling; the tension then pulls the frame up
+(n times the rope tension: n falls) and the sheave rim down on the car side,
+as a free body of sheave and car requires.
 
 Modelling choices (stated, not hidden):
 
@@ -59,11 +63,19 @@ Modelling choices (stated, not hidden):
   counterweight is ``counterweight_kg``; ``car_kg`` (with load) is split into
   passengers (seed 001's n_P m_1p), frame and car body in seed 001's
   m_FR : m_CA ratio. The suspension ropes (count, EA, mass per length) are the
-  case's. The coupled roping is 1:1 only (ratio ≠ 1 is a ConfigError): the
-  lateral sections are the 1:1 geometry, n:1 lateral coupling is out of scope.
-- End terminals and diverter-pulley stiffnesses in series with the slings
-  would need a node between them and the rope: not represented (terminals
-  rigid; a config with diverter pulleys is a ConfigError).
+  case's, and so are the sling lengths: n L_1(t), n L_4(t) from the case's
+  shaft (seed 001's s0f, s0c and travel are not used).
+- n:1: the lateral sections 1 and 4 are the falls over the traction sheave
+  (rope speed n v, :class:`~liftsim_ros.physics.geometry.ShaftGeometry`); the
+  other n − 1 falls per side stretch with the sling and carry half of its
+  rope mass to the pulleys, but their lateral motion is not modelled (they
+  add no slope stretching). The compensating ropes hang 1:1.
+- End terminals (one per rope per sling, seed 001's k_end) and the diverter
+  pulleys (axle stiffness with wrap angle) are springs in series with the
+  sling's ropes without mass between them, so they enter the sling's axial
+  stiffness k = 1 / (n L / (n_R EA) + 1 / (n_R k_end) + Σ 1/k_d)
+  (``axial_series_stiffness_n_m``), the rope-direction stiffness of seed 001;
+  the pulley inertias I_d / r_d² are in M(1,1).
 - Rope mass: seed 001 lumps half of each sling on each end; with
   ``lump_rope_mass`` (default) the model lumps half of every section's rope
   mass n m L_i(t) on each of its ends through the end coefficients (at the
@@ -85,6 +97,15 @@ Modelling choices (stated, not hidden):
   on αR: the brake, or a stiff speed loop holding the sheave to the profile
   (seed 001's ``modal_analysis(sheave="held")``). ``"free"`` leaves αR to the
   ropes and the sheave inertia (a drive with no position feedback).
+  ``"speed_controller"``: seed 001's PI speed loop on the sheave periphery,
+  T = T_ff + kp (v_ref − α̇R) + ki (s_ref − αR). The rope model's DOFs are
+  elastic displacements from the kinematic profile, so with the setpoints
+  being that profile (n × the car's) and T_ff the static plus inertial torque
+  of the rigid travel, the loop acts on the elastic αR alone: a damper kp / R
+  and a spring ki / R on αR (force = torque / R). Gains are configurable;
+  by default they are tuned like ``liftsim simulate``'s vertical runs
+  (:func:`~liftsim_ros.physics.vertical_nroping.speed_controller_gains`). A
+  free drive-torque input is the standalone model's (``VerticalInputs``).
 """
 
 from __future__ import annotations
@@ -96,6 +117,7 @@ from typing import Literal
 import numpy as np
 
 from liftsim_ros.errors import ConfigError
+from liftsim_ros.physics import roping
 from liftsim_ros.physics import vertical_nroping as vn
 from liftsim_ros.physics.builders import lift_params
 from liftsim_ros.physics.config import LiftCase
@@ -108,15 +130,6 @@ _SEED_INDEX = {name: i for i, name in enumerate(vn.DOF_NAMES)}
 def harmonised_vertical(vertical: vn.VerticalParams, case: LiftCase) -> vn.VerticalParams:
     """Seed-001 parameters made consistent with the rope model's case (see the module notes)."""
     r = vertical.roping
-    if r.ratio != 1:
-        raise ConfigError(
-            "vertical_model.roping.ratio", r.ratio, "the coupled rope model is 1:1 (n:1 lateral coupling not modelled)"
-        )
-    if r.diverter_pulleys:
-        raise ConfigError(
-            "vertical_model.roping.diverter_pulleys", len(r.diverter_pulleys),
-            "must be empty for the coupled model (pulley stiffness in series not represented)",
-        )
     inst = case.installation
     m_pa = vertical.passengers.mass_kg
     body = inst.car_kg - m_pa
@@ -135,8 +148,6 @@ def harmonised_vertical(vertical: vn.VerticalParams, case: LiftCase) -> vn.Verti
         n_ropes=susp.count,
         rope_ea_n=susp.axial_stiffness_one_rope_n,
         rope_mass_per_length_kg_m=susp.mass_per_length_kg_m,
-        end_stiffness_car_n_m=math.inf,
-        end_stiffness_cw_n_m=math.inf,
     )
     return dataclasses.replace(vertical, roping=roping, masses=masses, compensation=None)
 
@@ -160,16 +171,17 @@ def non_rope_matrices(
     )
     sys = vn.assemble(bare, 0.0, brake_engaged=brake)
     seed_names = sys.dof_names
+    n = vertical.roping.ratio
     k = np.array(sys.stiffness_n_m)
     col = {nm: i for i, nm in enumerate(seed_names)}
     b_f = np.zeros(len(seed_names))
     b_f[col["alpha_r_m"]] += 1.0
-    b_f[col["y_ma_m"]] += 1.0
-    b_f[col["y_fr_m"]] -= 1.0
+    b_f[col["y_ma_m"]] += n
+    b_f[col["y_fr_m"]] -= n
     b_c = np.zeros(len(seed_names))
     b_c[col["alpha_r_m"]] -= 1.0
-    b_c[col["y_ma_m"]] += 1.0
-    b_c[col["y_cw_m"]] -= 1.0
+    b_c[col["y_ma_m"]] += n
+    b_c[col["y_cw_m"]] -= n
     k -= sys.car_sling_stiffness_n_m * np.outer(b_f, b_f) + sys.cw_sling_stiffness_n_m * np.outer(b_c, b_c)
     n = len(names)
     out = [np.zeros((n, n)) for _ in range(3)]
@@ -184,23 +196,44 @@ def non_rope_matrices(
     return out[0], out[1], kk
 
 
+def series_stiffness(vertical: vn.VerticalParams) -> tuple[float, float]:
+    """Rope-direction stiffness (N/m) in series with the car-side and cw-side slings' ropes:
+    one end terminal per rope and the side's diverter pulleys (``inf`` if all rigid)."""
+    r = vertical.roping
+    out = []
+    for side, k_end in (("car", r.end_stiffness_car_n_m), ("cw", r.end_stiffness_cw_n_m)):
+        ends = math.inf if math.isinf(k_end) else r.n_ropes * k_end
+        pulleys = [p.stiffness_n_m for p in r.diverter_pulleys if p.side == side]
+        out.append(roping.series_stiffness_n_m([ends, *pulleys]))
+    return out[0], out[1]
+
+
+Drive = Literal["held", "free", "speed_controller"]
+
+
 def lift_params_nroping(
     case: LiftCase,
     vertical: vn.VerticalParams,
     guides_on: bool,
     *,
-    sheave: Literal["held", "free"] = "held",
+    sheave: Drive | None = None,
     lump_rope_mass: bool = True,
     damping: Literal["elements", "modal"] = "elements",
+    gains: tuple[float, float] | None = None,
 ) -> ModelParams:
-    """Model constants of the 1:1 lift with seed 001's vertical structure (module notes).
+    """Model constants of the 1:1 or n:1 lift with seed 001's vertical structure (module notes).
 
+    ``sheave``: default the case's ``scenario.model.vertical_drive``. ``gains``
+    ``(kp [N m s/m], ki [N m/m])`` of the speed controller: default the case's
+    ``speed_controller_*`` keys, else tuned to ``speed_controller_bandwidth_hz``.
     ``damping="modal"`` replaces every vertical damper by the thesis's modal
     damping, ratio ``vertical_damping_ratio`` on every mode of the coupled
     vertical mass–spring system (cheaper to integrate: proportional damping).
     """
-    if sheave not in ("held", "free"):
-        raise ConfigError("sheave", sheave, "must be 'held' or 'free'")
+    opts = case.scenario.model
+    sheave = sheave if sheave is not None else opts.vertical_drive  # type: ignore[assignment]
+    if sheave not in ("held", "free", "speed_controller"):
+        raise ConfigError("sheave", sheave, "must be 'held', 'free' or 'speed_controller'")
     if damping not in ("elements", "modal"):
         raise ConfigError("damping", damping, "must be 'elements' or 'modal'")
     base = lift_params(case, guides_on)
@@ -210,26 +243,44 @@ def lift_params_nroping(
     m, c, k = non_rope_matrices(vp, names, brake=sheave == "held")
     inst = case.installation
     d = {nm: i for i, nm in enumerate(names)}
+    n = vp.roping.ratio
+    if sheave == "speed_controller":
+        if gains is None:
+            kp, ki = opts.speed_controller_kp_nm_s_per_m, opts.speed_controller_ki_nm_per_m
+            if kp is None or ki is None:
+                tuned = vn.speed_controller_gains(vertical, opts.speed_controller_bandwidth_hz)
+                kp = tuned[0] if kp is None else kp
+                ki = tuned[1] if ki is None else ki
+            gains = (kp, ki)
+        r_m = vp.installation.sheave_radius_m
+        a = d["alpha_r_m"]
+        c[a, a] += gains[0] / r_m
+        k[a, a] += gains[1] / r_m
     mass = np.diag(m).copy()
     mass[d["y_cs_m"]] += inst.comp_sheave_kg
     extra_m = m - np.diag(np.diag(m))
     top = np.zeros((n_vert, n_sec))
     bot = np.zeros((n_vert, n_sec))
-    # section 1 susp_car: top = +αR + y_MA (sheave rim, car side), bottom = car frame
-    top[d["alpha_r_m"], 0], top[d["y_ma_m"], 0] = 1.0, 1.0
-    bot[d["y_fr_m"], 0] = 1.0
+    # section 1 susp_car: top = +αR + n y_MA (sheave rim, hitch and diverters), bottom = n y_FR (car pulleys)
+    top[d["alpha_r_m"], 0], top[d["y_ma_m"], 0] = 1.0, n
+    bot[d["y_fr_m"], 0] = n
     # sections 2, 3 comp_car / comp_cw: frame / counterweight -> compensating sheave
     top[d["y_fr_m"], 1], bot[d["y_cs_m"], 1] = 1.0, 1.0
     top[d["y_cw_m"], 2], bot[d["y_cs_m"], 2] = 1.0, 1.0
-    # section 4 susp_cw: top = −αR + y_MA (sheave rim, counterweight side), bottom = counterweight
-    top[d["alpha_r_m"], 3], top[d["y_ma_m"], 3] = -1.0, 1.0
-    bot[d["y_cw_m"], 3] = 1.0
+    # section 4 susp_cw: top = −αR + n y_MA (sheave rim, counterweight side), bottom = n y_CW
+    top[d["alpha_r_m"], 3], top[d["y_ma_m"], 3] = -1.0, n
+    bot[d["y_cw_m"], 3] = n
     ms = vp.masses
     suspended = ms.frame_kg + ms.car_kg + vp.passengers.mass_kg
     zeta_s, zeta_c = vp.roping.rope_damping_ratio, inst.vertical_damping_ratio
+    # seed 001's c_f = 2 ς sqrt(k_f m / n²) on the rope-direction element
     sec_damp = np.array(
-        [[zeta_s, zeta_c, zeta_c, zeta_s], [suspended, inst.comp_sheave_kg, inst.comp_sheave_kg, ms.counterweight_kg]]
+        [
+            [zeta_s, zeta_c, zeta_c, zeta_s],
+            [suspended / n**2, inst.comp_sheave_kg, inst.comp_sheave_kg, ms.counterweight_kg / n**2],
+        ]
     )
+    k_car, k_cw = series_stiffness(vp)
     return dataclasses.replace(
         base,
         vertical_names=names,
@@ -243,4 +294,6 @@ def lift_params_nroping(
         vertical_extra_K=k,
         vertical_lump_rope_mass=lump_rope_mass,
         vertical_section_damping=sec_damp if damping == "elements" else None,
+        axial_length_ratio=np.array([n, 1.0, 1.0, n], dtype=float),
+        axial_series_stiffness_n_m=np.array([k_car, math.inf, math.inf, k_cw]),
     )

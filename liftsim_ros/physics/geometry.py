@@ -14,6 +14,15 @@
 with z_cw = h_trav - ht + c0. The rope of sections 0 and 1 moves with the car
 (axial material velocity w = +v_car, upward positive), that of 2 and 3 with the
 counterweight (w = -v_car).
+
+n:1 suspension roping (``roping_ratio`` n > 1, seed 001): sections 0 and 3
+are the falls that run over the traction sheave, from the sheave (diverter)
+down to the car (counterweight) pulleys; their lengths are those above but
+their rope runs n times as fast as the car, w = ±n v_car. The other n − 1
+falls of each sling (towards the hitches) are not lateral sections: they
+stretch with the sling (``ModelParams.axial_length_ratio``), their lateral
+motion is not modelled. The compensating ropes hang 1:1 from car and
+counterweight.
 """
 
 from __future__ import annotations
@@ -60,10 +69,13 @@ class SectionMotion:
 
 
 class ShaftGeometry:
-    """Lengths and end motions of the four 1:1 sections as functions of the car's motion."""
+    """Lengths and end motions of the four sections as functions of the car's motion (1:1 or n:1)."""
 
-    def __init__(self, geo: LiftGeometry):
+    def __init__(self, geo: LiftGeometry, roping_ratio: int = 1):
+        if isinstance(roping_ratio, bool) or not isinstance(roping_ratio, int) or roping_ratio < 1:
+            raise ConfigError("roping_ratio", roping_ratio, "must be a whole number >= 1")
         self.geo = geo
+        self.roping_ratio = roping_ratio
         h0, b1, b2 = geo.sheave_height_m, geo.comp_sheave_depth_m, geo.diverter_drop_m
         self.sheave_height_m = h0
         self.diverter_height_m = h0 - b2
@@ -71,7 +83,8 @@ class ShaftGeometry:
         # d(length)/d(ht) and d(z_top)/d(ht) per section; lengths are affine in ht
         self._dl = np.array([-1.0, 1.0, -1.0, 1.0])
         self._dz_top = np.array([0.0, 1.0, -1.0, 0.0])
-        self._w_sign = np.array([1.0, 1.0, -1.0, -1.0])
+        n = float(roping_ratio)
+        self._w_sign = np.array([n, 1.0, -1.0, -n])
         zc0 = self.cw_height_m(0.0)
         self._l0 = np.array([h0, b1, zc0 + b1, h0 - b2 - zc0])
         self._z0 = np.array([h0, 0.0, zc0, h0 - b2])

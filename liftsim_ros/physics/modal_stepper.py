@@ -148,6 +148,7 @@ class ModalStepper(StepperBase):
 
         g0 = g_at(fr0, m0, b0, q0, v0, a0, Mbar - m0.M)
         eta1 = eta0
+        last_change = np.inf
         for it in range(self.max_iter):
             self.stats.iterations += 1
             gm = g_at(frm, mm, bm, qm, vm, am, dM[0])
@@ -170,6 +171,9 @@ class ModalStepper(StepperBase):
             eta1 = eta[1]
             if change <= self.tol * (1.0 + np.max(np.abs(eta1))):
                 break
+            if it >= 2 and not change < 2.0 * last_change:
+                return False  # the fixed point diverges at this step size (or went non-finite): refuse early
+            last_change = change
         else:
             return False
         if not (np.all(np.isfinite(q1)) and np.all(np.isfinite(v1))):

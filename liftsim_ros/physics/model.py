@@ -52,12 +52,23 @@ section end's elastic displacement may be any combination of vertical DOFs
 (``vertical_top_coef`` / ``vertical_bot_coef``, shape (n_vert, n_sections);
 e.g. the suspension ropes' top ends move with the traction-sheave periphery
 and the machine), so that e_i = (t_iᵀ u − b_iᵀ u)/L_i + slope part and the
-section's axial spring is n EA / L_i (b_i − t_i)(b_i − t_i)ᵀ; constant
+section's axial spring is k_i (b_i − t_i)(b_i − t_i)ᵀ, k_i = n EA / L_i; constant
 non-rope elements come in as ``vertical_extra_M/C/K``; optionally half of each
 section's rope mass n m L_i(t) is lumped on each end (½ (t tᵀ + b bᵀ)), and
 the rope sections get element dashpots 2 ζ_i sqrt(n EA/L_i m_i) instead of
 modal damping. Unused (the default), the integer incidences ``vertical_top``
 / ``vertical_bot`` and diagonal masses give exactly the thesis model.
+
+n:1 slings (``axial_length_ratio`` r_i, ``axial_series_stiffness_n_m``):
+longitudinal rope inertia neglected and the pulleys turning freely, the
+tension is uniform over all r_i falls of a sling, so the stretching rope is
+r_i L_i long and its axial stiffness is k_i = n EA / (r_i L_i) in series with
+the end terminals and pulley axles. The end coefficients are then the
+rope-direction displacements of the sling's ends (e.g. αR + n y_MA at the
+sheave, n y_FR at the car pulleys) and the dynamic tension is
+k_i (δ_u + S_i) with S_i = ½ ∫ (V_z² + W_z²) dz of the section's own fall:
+the strain reported is that tension over n EA. A 1:1 rigid-ended section
+has k_i = n EA / L_i and is unchanged.
 
 Damping (modelling choices): rope lateral damping is modal on the sine modes,
 2 ζ ω_n (m L / 2) with ω_n the instantaneous taut-string frequency of mode n
@@ -139,8 +150,15 @@ class ModelParams:
     # half of each section's rope mass n m L(t) lumped on each of its ends (through the end coefficients)
     vertical_lump_rope_mass: bool = False
     # element dashpots on the rope sections' axial springs instead of modal damping: shape (2, n_sections),
-    # row 0 the ratio ζ_i, row 1 a reference mass m_i: c_i = 2 ζ_i sqrt(n EA / L_i · m_i)
+    # row 0 the ratio ζ_i, row 1 a reference mass m_i: c_i = 2 ζ_i sqrt(k_i · m_i), k_i the axial stiffness
     vertical_section_damping: Array | None = None
+    # n:1 slings: the rope of section i that stretches is r_i L_i long (all r_i falls of the sling, shape
+    # (n_sections,), default 1); the end coefficients are then rope-direction displacements of the sling's
+    # ends and the lumped rope masses use coefficient / r_i (the falls' ends move 1/r_i as fast as the rope)
+    axial_length_ratio: Array | None = None
+    # stiffness in series with each section's ropes (terminals, pulley axles; all ropes together, rope
+    # direction, N/m, shape (n_sections,), inf = rigid, the default)
+    axial_series_stiffness_n_m: Array | None = None
 
     @property
     def n_sections(self) -> int:
@@ -281,6 +299,18 @@ class RopeCarModel:
                 self._K0[d, d] += junc.stiffness_n_m
                 i, e = junc.ends[0]
                 self._junc_idx.append((pl, d, junc, i, e))
+        self._ratio = np.ones(n_sec) if p.axial_length_ratio is None else np.asarray(p.axial_length_ratio, float)
+        self._k_series = (
+            np.full(n_sec, np.inf) if p.axial_series_stiffness_n_m is None
+            else np.asarray(p.axial_series_stiffness_n_m, dtype=float)
+        )
+        for axial_name, axial, valid in (
+            ("axial_length_ratio (>= 1)", self._ratio, self._ratio >= 1.0),
+            ("axial_series_stiffness_n_m (> 0)", self._k_series, self._k_series > 0.0),
+        ):
+            if axial.shape != (n_sec,) or not np.all(valid):
+                raise ValueError(f"{axial_name} must have shape {(n_sec,)} with every entry valid, got {axial}")
+        self._has_series = bool(np.any(np.isfinite(self._k_series)))
         self._general_vertical = (
             p.vertical_top_coef is not None
             or p.vertical_bot_coef is not None
@@ -320,7 +350,7 @@ class RopeCarModel:
                     self._KV[i] = np.outer(diff, diff)
             if p.vertical_lump_rope_mass:
                 for i in range(n_sec):
-                    t_c, b_c = self._top_coef[:, i], self._bot_coef[:, i]
+                    t_c, b_c = self._top_coef[:, i] / self._ratio[i], self._bot_coef[:, i] / self._ratio[i]
                     self._MV[i] = 0.5 * (np.outer(t_c, t_c) + np.outer(b_c, b_c))
             extras = ((self._M0, "vertical_extra_M"), (self._C0, "vertical_extra_C"), (self._K0, "vertical_extra_K"))
             for mat, name in extras:
@@ -419,13 +449,14 @@ class RopeCarModel:
                 F[d] += junc.stiffness_n_m * xi[0] + junc.damping_n_s_m * xi[1]
         if self.n_vert:
             vb = self.vert_base
-            kv = np.tensordot(self._nEA / fr.length_m, self._KV, axes=1)
+            k_ax = self.axial_stiffness_n_m(fr)
+            kv = np.tensordot(k_ax, self._KV, axes=1)
             K[vb:, vb:] += kv
             if self.params.vertical_lump_rope_mass:
-                M[vb:, vb:] += np.tensordot(self._nm * fr.length_m, self._MV, axes=1)
+                M[vb:, vb:] += np.tensordot(self._nm * self._ratio * fr.length_m, self._MV, axes=1)
             sd = self.params.vertical_section_damping
             if sd is not None:
-                c_sec = 2.0 * sd[0] * np.sqrt(self._nEA / fr.length_m * sd[1])
+                c_sec = 2.0 * sd[0] * np.sqrt(k_ax * sd[1])
                 C[vb:, vb:] += np.tensordot(c_sec, self._KV, axes=1)
             else:
                 # modal damping changes slowly with the lengths: refresh it when any length moved 0.1 %
@@ -470,20 +501,42 @@ class RopeCarModel:
         """Galerkin coefficients of every section, shape ``(2, n_sections, N + 2)``."""
         return x_ext[self.ext]
 
+    def axial_stiffness_n_m(self, fr: InputFrame) -> Array:
+        """Axial stiffness of each section's sling, all ropes, N/m: n EA / (r L) in series with the
+        terminals and pulleys; exactly n EA / L for a 1:1 section with rigid ends. Shape ``(n_sections,)``."""
+        rope = self._nEA / (self._ratio * fr.length_m)
+        if not self._has_series:
+            return rope
+        out: Array = rope / (1.0 + rope / self._k_series)  # 1 / (1/k_rope + 1/k_series); 1/inf = 0
+        return out
+
     def strains(self, fr: InputFrame, x_ext: Array) -> tuple[Array, Array]:
-        """Dynamic strain of each section and its slope (stretching) part, shapes ``(n_sections,)``."""
+        """Dynamic rope strain of each section and its slope (stretching) part, shapes ``(n_sections,)``.
+
+        The strain is the dynamic tension over n EA: e = k (δ_u + S) / (n EA), k the axial
+        stiffness, δ_u the sling's elongation from its end displacements and S = ½ ∫ V_z² + W_z² dz
+        the section's stretching by its lateral slopes (for a 1:1 section with rigid ends
+        e = δ_u / L + S / L, physics.md §6).
+        """
         e, slope, _ = self._strain_parts(fr, x_ext)
         return e, slope
+
+    def dynamic_tension_per_rope_n(self, fr: InputFrame, x_ext: Array) -> Array:
+        """Dynamic tension EA e of one rope of each section (before slack clipping), N, ``(n_sections,)``."""
+        e, _ = self.strains(fr, x_ext)
+        out: Array = self.params.ea_one_rope_n * e
+        return out
 
     def _strain_parts(self, fr: InputFrame, x_ext: Array) -> tuple[Array, Array, Array]:
         a = x_ext[self.ext]
         a0a = a @ self.basis.A0
         quad = (a * a0a).sum(axis=(0, 2))
         L = fr.length_m
-        slope = quad / (2.0 * L * L)
+        flex = self.axial_stiffness_n_m(fr) / self._nEA  # 1 / L for a rigid-ended 1:1 section
+        slope = quad / (2.0 * L) * flex
         if self.n_vert:
             u = x_ext[self.vert_base : self.vert_base + self.n_vert]
-            e = slope - (u @ self._inc) / L
+            e = slope - (u @ self._inc) * flex
         else:
             e = slope
         return e, slope, a0a
@@ -521,9 +574,11 @@ class RopeCarModel:
     def nonlinear_jacobian(self, fr: InputFrame, x_ext: Array) -> Array:
         """∂f_nl/∂q, shape ``(n_dof, n_dof)`` (symmetric).
 
-        The total stretching force is −∂/∂x Σ n EA L e²/2, whose Jacobian is
-        −Σ_i n EA L_i (∇e_i ∇e_iᵀ + e_i ∇²e_i) with ∇e_i = (A0 a)/L_i² on the
-        section's coefficients and ∓1/L_i on its end masses, ∇²e_i = A0/L_i².
+        The total stretching force is −∂/∂x Σ k_i δ_i²/2 (δ_i = the sling's
+        elongation, k_i its axial stiffness, n EA e_i = k_i δ_i), whose Jacobian is
+        −Σ_i k_i (∇δ_i ∇δ_iᵀ + δ_i ∇²δ_i) with ∇δ_i = (A0 a)/L_i on the
+        section's coefficients and ∓ the end coefficients on its end masses,
+        ∇²δ_i = A0/L_i (so k_i δ_i ∇²δ_i = n EA e_i A0 / L_i).
         f_nl leaves out the linear vertical stiffness (it is in K), so the
         vertical–vertical block of ∇e ∇eᵀ is dropped; a slack section carries
         a constant strain: only its e ∇²e term is left, and K's vertical
@@ -535,16 +590,17 @@ class RopeCarModel:
         e, _, a0a = self._strain_parts(fr, x_ext)
         e_c, slack = self._clipped(fr, e)
         L = fr.length_m
+        k_ax = self.axial_stiffness_n_m(fr)
         grad = np.zeros((self.params.n_sections, self.n_ext))
-        grad[self._grad_rows, self._grad_cols] = (a0a / (L * L)[None, :, None]).reshape(-1)
+        grad[self._grad_rows, self._grad_cols] = (a0a / L[None, :, None]).reshape(-1)
         if self.n_vert:
-            grad[:, self.vert_base : self.vert_base + self.n_vert] = -(self._inc / L[None, :]).T
+            grad[:, self.vert_base : self.vert_base + self.n_vert] = -self._inc.T
         gd = grad[:, :n]
-        w = np.where(slack, 0.0, self._nEA * L)
+        w = np.where(slack, 0.0, k_ax)
         J = -(gd.T * w) @ gd
         if self.n_vert:
             vb = self.vert_base
-            J[vb:, vb:] = np.tensordot(np.where(slack, self._nEA / L, 0.0), self._KV, axes=1)
+            J[vb:, vb:] = np.tensordot(np.where(slack, k_ax, 0.0), self._KV, axes=1)
         J -= ((self._nEA * e_c / L) @ self._GA0).reshape(n, self.n_ext)[:, :n]
         return J
 

@@ -24,9 +24,8 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
-from liftsim_ros.physics.builders import LiftInputs, lift_params
+from liftsim_ros.physics.builders import LiftInputs, case_params, case_shaft, case_vertical
 from liftsim_ros.physics.config import LiftCase
-from liftsim_ros.physics.geometry import ShaftGeometry
 from liftsim_ros.physics.kinematics import Stationary
 from liftsim_ros.physics.model import PLANES, Array, InputFrame, RopeCarModel
 from liftsim_ros.physics.sway import CubicModeShape
@@ -64,9 +63,10 @@ class FrequencyAnalyser:
 
     def __init__(self, case: LiftCase):
         self.case = case
-        self.shaft = ShaftGeometry(case.installation.geometry)
-        self.coupled = RopeCarModel(lift_params(case, guides_on=True))
-        self.free = RopeCarModel(lift_params(case, guides_on=False))
+        vertical = case_vertical(case)
+        self.shaft = case_shaft(case, vertical)
+        self.coupled = RopeCarModel(case_params(case, True, vertical))
+        self.free = RopeCarModel(case_params(case, False, vertical))
         self.n_modes = case.scenario.model.n_modes
 
     def _frame(self, height_m: float, speed_m_s: float) -> InputFrame:
@@ -107,12 +107,14 @@ class FrequencyAnalyser:
             out[p] = self._block(self.coupled, fr, idx, n)
         return out
 
-    def vertical_hz(self, height_m: float) -> Array:
-        """Vertical natural frequencies of car, compensating sheave and counterweight (Hz), ``(3,)``."""
+    def vertical_hz(self, height_m: float, n: int = 3) -> Array:
+        """Lowest ``n`` undamped vertical natural frequencies (Hz), ``(n,)``: of car, compensating
+        sheave and counterweight, or of seed 001's vertical structure when the case couples it."""
         fr = self._frame(height_m, 0.0)
         mats, _ = self.free.matrices(fr)
         vb = self.free.vert_base
-        return _eig_hz(mats.M[vb:, vb:], np.zeros((3, 3)), mats.K[vb:, vb:], 3)
+        nv = self.free.n_vert
+        return _eig_hz(mats.M[vb:, vb:], np.zeros((nv, nv)), mats.K[vb:, vb:], n)
 
 
 def _rope_damping_block(model: RopeCarModel, fr: InputFrame, idx: NDArray[np.int64]) -> Array:

@@ -1,4 +1,4 @@
-"""Quasi-static rope tensions (physics.md §4), per rope, for the 1:1 lift.
+"""Quasi-static rope tensions (physics.md §4), per rope, for the 1:1 or n:1 lift.
 
 Each section carries the weight and rigid-body inertia of what hangs from it
 plus its own weight. With x measured down from a section's top end:
@@ -13,6 +13,11 @@ and does not travel). Free bodies: the car is held by n1 ropes of section 1
 pulling up and loaded by n2 ropes of section 2 pulling down; the sheave hangs
 in 2 n2 rope ends; the counterweight mirrors the car. Tensions are linear in x,
 so each section is described by its top and bottom tension.
+
+With n:1 suspension roping (sections 1 and 4 the falls over the traction
+sheave) the car and counterweight hang in n falls of n1 ropes each: the
+bracketed terms are divided by n n1 instead of n1 (Table 1 of seed 001: rope
+tension ratio 1/n). Pulleys turn freely, so every fall carries that tension.
 """
 
 from __future__ import annotations
@@ -38,11 +43,15 @@ class SectionTensions:
 
 
 def quasi_static_tensions(
-    inst: LiftInstallation, lengths_m: NDArray[np.float64], a_car_m_s2: float, a_cs_m_s2: float = 0.0
+    inst: LiftInstallation,
+    lengths_m: NDArray[np.float64],
+    a_car_m_s2: float,
+    a_cs_m_s2: float = 0.0,
+    roping_ratio: int = 1,
 ) -> SectionTensions:
     """Tensions of the four sections for the given lengths and car acceleration (upward)."""
     g = inst.gravity_m_s2
-    n1, n2 = inst.suspension.count, inst.compensating.count
+    n1, n2 = inst.suspension.count * roping_ratio, inst.compensating.count
     m1, m2 = inst.suspension.mass_per_length_kg_m, inst.compensating.mass_per_length_kg_m
     l1, l2, l3, l4 = lengths_m
     a_cw = -a_car_m_s2
@@ -57,15 +66,21 @@ def quasi_static_tensions(
     return SectionTensions(np.array([t1_top, t2_top, t3_top, t4_top]), np.array([t1_bot, t2_bot, t3_bot, t4_bot]))
 
 
-def static_residuals_n(inst: LiftInstallation, lengths_m: NDArray[np.float64]) -> dict[str, float]:
+def static_residuals_n(
+    inst: LiftInstallation, lengths_m: NDArray[np.float64], roping_ratio: int = 1
+) -> dict[str, float]:
     """Net vertical force on every body at rest (should all be zero), N.
 
     The traction sheave's residual checks that it carries the total weight of
-    car, counterweight, compensating sheave and every rope.
+    car, counterweight, compensating sheave and every rope. With n:1 roping
+    the car and counterweight hang in n falls each and the sheave, hitches and
+    diverters together carry the falls' tops (the other falls' rope weight,
+    n − 1 falls of the same length per side, is added to the load).
     """
     g = inst.gravity_m_s2
-    n1, n2 = inst.suspension.count, inst.compensating.count
-    t = quasi_static_tensions(inst, lengths_m, 0.0)
+    n = roping_ratio
+    n1, n2 = inst.suspension.count * n, inst.compensating.count
+    t = quasi_static_tensions(inst, lengths_m, 0.0, roping_ratio=n)
     m1, m2 = inst.suspension.mass_per_length_kg_m, inst.compensating.mass_per_length_kg_m
     rope_weight = g * (n1 * m1 * (lengths_m[0] + lengths_m[3]) + n2 * m2 * (lengths_m[1] + lengths_m[2]))
     total = (inst.car_kg + inst.comp_sheave_kg + inst.counterweight_kg) * g + rope_weight

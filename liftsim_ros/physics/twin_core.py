@@ -22,7 +22,6 @@ import numpy as np
 from liftsim_ros.physics.builders import SwaySource, build_lift
 from liftsim_ros.physics.config import LiftCase
 from liftsim_ros.physics.galerkin import shape_matrix
-from liftsim_ros.physics.geometry import ShaftGeometry
 from liftsim_ros.physics.model import PLANES, Array, InputFrame
 from liftsim_ros.physics.modes import FrequencyAnalyser
 from liftsim_ros.physics.stepper import make_stepper
@@ -158,7 +157,8 @@ class TwinSnapshot:
     |relative displacement| per plane and section and its height; ``radial_m``
     the largest sqrt(V_rel² + W_rel²) per section; ``freq_hz``: instantaneous
     rope frequencies ``(2, n_sections, N)``; ``car_acc_m_s2``: the car's
-    acceleration (in-plane, out-of-plane, vertical incl. the drive's).
+    acceleration (in-plane, out-of-plane, vertical incl. the drive's; the car body on its isolation
+    blocks when the case couples seed 001's vertical structure).
     """
 
     t_s: float
@@ -239,7 +239,11 @@ class TwinCore:
         self.stepper = make_stepper(self.model, self.inputs, method, t0_s, q0, v0, dt_s)
         self.s_points = np.linspace(0.0, 1.0, n_points)
         self._phi = shape_matrix(case.scenario.model.n_modes, self.s_points)
-        self.shaft = ShaftGeometry(case.installation.geometry)
+        self.shaft = self.inputs.shaft
+        # the vertical DOF the passengers ride on: the car body on its isolation blocks (seed 001),
+        # else the car (thesis model)
+        names = self.model.params.vertical_names
+        self._car_body = names.index("y_ca_m") if "y_ca_m" in names else 0
         self.envelope_m = np.zeros((2, self.model.params.n_sections, n_points))
         self._analyser: FrequencyAnalyser | None = None
 
@@ -333,7 +337,7 @@ class TwinCore:
         for p in range(2):
             dof = next((d for pl, d in juncs if pl == p), None)
             out[p] = st.last_acc[dof] if dof is not None else fr.end_xi[p, 0, 1, 2]
-        out[2] = fr.car[2] + (st.last_acc[model.vert_base] if model.n_vert else 0.0)
+        out[2] = fr.car[2] + (st.last_acc[model.vert_base + self._car_body] if model.n_vert else 0.0)
         return out
 
     def coupled_frequencies_hz(self, height_m: float) -> tuple[Array, Array]:

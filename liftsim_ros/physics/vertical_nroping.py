@@ -691,6 +691,37 @@ def assemble(
     return _assemble_cached(params, float(_finite("car_position_m", car_position_m)), brake_engaged, emergency_engaged)
 
 
+def rigid_travel_mode(params: VerticalParams) -> FloatArray:
+    """Displacement of every active DOF per metre of car travel (rigid: nothing strained)."""
+    n = params.roping.ratio
+    full = {
+        "alpha_r_m": float(n),
+        "y_ma_m": 0.0,
+        "y_fr_m": 1.0,
+        "y_ca_m": 1.0,
+        "y_pa_m": 1.0,
+        "y_cw_m": -1.0,
+        "y_cs_m": 0.0,
+    }
+    return np.array([full[name] for name in dof_names(params)])
+
+
+def speed_controller_gains(params: VerticalParams, bandwidth_hz: float) -> tuple[float, float, float]:
+    """PI gains ``(kp [N m s/m], ki [N m/m], m_eq [kg])`` of a critically damped speed loop.
+
+    Tuned on the rigid travel mode: periphery-referred mass ``m_eq = rᵀ M r / n²``
+    (``r`` per metre of car travel, M at mid-travel), closed-loop natural
+    frequency ``bandwidth_hz``: ``kp = 2 ω R m_eq``, ``ki = ω² R m_eq``.
+    """
+    bw = _positive("speed_controller.bandwidth_hz", bandwidth_hz)
+    n = params.roping.ratio
+    rigid = rigid_travel_mode(params)
+    m_eq = float(rigid @ assemble(params, 0.5 * params.installation.travel_m).mass_kg @ rigid) / n**2
+    w = 2.0 * math.pi * bw
+    r_m = params.installation.sheave_radius_m
+    return 2.0 * w * r_m * m_eq, w * w * r_m * m_eq, m_eq
+
+
 # --------------------------------------------------------------------------- dynamics
 
 
