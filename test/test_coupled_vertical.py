@@ -483,7 +483,7 @@ def test_speed_controller_drive(case, seed2):
     expect_k[a, a], expect_c[a, a] = 3.0e4 / r_m, 2.0e3 / r_m
     np.testing.assert_allclose(dk, expect_k, atol=1e-9)
     np.testing.assert_allclose(dc, expect_c, atol=1e-9)
-    kp, ki, m_eq = vn.speed_controller_gains(seed2, 1.5)
+    kp, ki, m_eq = vn.speed_controller_gains(harmonised_vertical(seed2, case), 1.5)
     w = 2 * math.pi * 1.5
     assert (kp, ki) == pytest.approx((2 * w * r_m * m_eq, w * w * r_m * m_eq), rel=1e-12)
     # config keys: bandwidth-tuned by default, explicit gains win
@@ -515,3 +515,91 @@ def test_nroping_case_builds_2to1_lateral_geometry(tmp_path, case):
     assert fr.tension_bot_n[0] * 2 == pytest.approx(fr1.tension_bot_n[0], rel=1e-12)
     assert fr.tension_top_n[0] - fr.tension_bot_n[0] == pytest.approx(rope_w, rel=1e-9)
     np.testing.assert_allclose(fr.tension_top_n[[1, 2]], fr1.tension_top_n[[1, 2]], rtol=1e-12)
+
+
+def test_trip_matches_the_standalone_seed001_model(seed2):
+    """A 2:1 trip (20 → 60 m at 2 m/s, 1 m/s², 1 m/s³), PI speed loop, no sway: the coupled model
+    (elastic DOFs from the static state carried along the profile, rigid-body inertia and ideal
+    feed-forward as loads, static rope tensions) against seed 001's own formulation (absolute
+    coordinates under gravity, the controller's torque with the same feed-forward and the static
+    torque, integrated by LSODA at rtol 1e-9). Compensating ropes made negligible (1e-4 kg/m,
+    EA 1 N, 1 kg sheave): the standalone run has none.
+
+    Checked: the elastic deviations of frame, car body, passengers and counterweight from the
+    moving static state agree to 1 % of their largest value (measured 0.11–0.13 %: what is left
+    is the neglected motion of the static sag along the travel), and the ISO 18738-1 figures of
+    the car body's acceleration to 1 % (measured 0.06 %)."""
+    import yaml
+    from scipy.integrate import solve_ivp
+
+    from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
+    from liftsim_ros.physics.ride_quality import ride_quality
+
+    d = yaml.safe_load((ROOT / "config" / "highrise.yaml").read_text())
+    d["installation"]["compensating_ropes"].update(
+        count=1, mass_per_length_kg_m=1e-4, axial_stiffness_n=1.0, axial_stiffness_of="one_rope"
+    )
+    d["installation"]["masses"]["comp_sheave_kg"] = 1.0
+    base = parse_case(d, "x")
+    assert isinstance(base, LiftCase)
+    kp, ki = 4.0e4, 2.0e5
+    case = base.with_options(
+        n_modes=2, nonlinear=False, vertical=True, guides="off", vertical_model="seed001",
+        vertical_config=str(ROOT / "config" / "vertical_2to1.yaml"), vertical_drive="speed_controller",
+        speed_controller_kp_nm_s_per_m=kp, speed_controller_ki_nm_per_m=ki,
+    )  # fmt: skip
+    trip = SCurveTrip.plan(20.0, 60.0, DriveLimits(2.0, 1.0, 1.0), t0_s=1.0)
+    model, inputs = build_lift(case, trip, HarmonicSway(0.0, 0.3, 0.0, 0.25), CubicModeShape(), True)
+    assert inputs.static_tension and inputs.shaft.roping_ratio == 2
+    res = simulate(model, inputs, trip.t_end_s + 3.0, out_dt_s=0.002, dt_s=0.002, method="midpoint")
+    names, vb = model.params.vertical_names, model.vert_base
+
+    geo, n = case.installation.geometry, seed2.roping.ratio
+    vp = harmonised_vertical(seed2, case)
+    h = geo.travel_m
+    s0c = n * (geo.sheave_height_m - geo.diverter_drop_m - h - geo.cw_offset_m)
+    vp = dataclasses.replace(
+        vp,
+        installation=dataclasses.replace(
+            vp.installation, travel_m=h, s0_car_m=n * (geo.sheave_height_m - h), s0_cw_m=s0c
+        ),
+    )
+    r_m, rigid = vp.installation.sheave_radius_m, vn.rigid_travel_mode(vp)
+
+    def feedforward_nm(t: float) -> float:
+        y, _, a, _ = trip.sample(t)
+        return r_m * float(rigid @ vn.assemble(vp, y).mass_kg @ rigid) / n * a
+
+    ctl = vn.SpeedController(
+        position_setpoint_m=lambda t: n * trip.sample(t)[0],
+        velocity_setpoint_m_s=lambda t: n * trip.sample(t)[1],
+        kp_nm_s_per_m=kp, ki_nm_per_m=ki, feedforward_torque_nm=feedforward_nm,
+    )  # fmt: skip
+    inp = vn.VerticalInputs(controller=ctl)
+    eq0 = vn.static_equilibrium(vp, 20.0).q_m
+    sol = solve_ivp(
+        lambda t, x: vn.rhs(t, x, inp, vp), (0.0, float(res.t_s[-1])), np.concatenate([eq0, np.zeros_like(eq0)]),
+        method="LSODA", t_eval=res.t_s, rtol=1e-9, atol=1e-11, max_step=0.01,
+    )  # fmt: skip
+    assert sol.success
+    snames = vn.dof_names(vp)
+    ht = np.array([trip.sample(t)[0] for t in res.t_s])
+    static = np.array([vn.static_equilibrium(vp, y).q_m for y in ht])
+    for nm in ("y_fr_m", "y_ca_m", "y_pa_m", "y_cw_m"):
+        dev = sol.y[snames.index(nm)] - static[:, snames.index(nm)]
+        u = res.q[:, vb + names.index(nm)]
+        rel = np.max(np.abs(dev - u)) / np.max(np.abs(dev))
+        print(f"{nm}: largest elastic deviation {np.max(np.abs(dev)):.4e} m, coupled - standalone {rel:.2e} of it")
+        assert np.max(np.abs(dev)) > 1e-3  # the drive really strains the structure
+        assert rel < 0.01
+    i_ca = snames.index("y_ca_m")
+    acc_s = np.array([vn.rhs(float(t), sol.y[:, k], inp, vp)[len(snames) + i_ca] for k, t in enumerate(sol.t)])
+    prof = np.array([trip.sample(t) for t in res.t_s])
+    acc_c = prof[:, 2] + np.gradient(res.v[:, vb + names.index("y_ca_m")], res.t_s)
+    zero = np.zeros_like(ht)
+    rq_s = ride_quality(res.t_s, acc_s, zero, zero, prof[:, 1])
+    rq_c = ride_quality(res.t_s, acc_c, zero, zero, prof[:, 1])
+    for key in ("max_pk_pk_z_m_s2", "a95_pk_pk_z_m_s2", "max_jerk_m_s3", "max_acceleration_m_s2"):
+        print(f"{key}: standalone {getattr(rq_s, key):.5f}, coupled {getattr(rq_c, key):.5f}")
+        assert getattr(rq_c, key) == pytest.approx(getattr(rq_s, key), rel=0.01)
+    assert rq_s.max_pk_pk_z_m_s2 > 0.02  # the drive excites a vibration worth measuring

@@ -67,19 +67,23 @@ def end_building_motion(z: Array, zd: Array, zdd: Array, height_m: float, shape:
 
 @dataclass
 class LiftInputs:
-    """Inputs of the 1:1 lift: car kinematics, sway source and the shaft geometry."""
+    """Inputs of the lift (1:1 or n:1): car kinematics, sway source and the shaft geometry."""
 
     case: LiftCase
     shaft: ShaftGeometry
     motion: CarMotion
     sway: SwaySource
     shape: ModeShape
+    # the tensions without the rigid-body inertia (a = 0): for a model whose vertical DOFs carry it
+    # (``ModelParams.vertical_rigid_mode``, the coupled seed-001 structure)
+    static_tension: bool = False
 
     def frame(self, t_s: float) -> InputFrame:
         inst = self.case.installation
         ht, v, a, j = self.motion.sample(t_s)
         mo = self.shaft.motion(ht, v, a)
-        ten = quasi_static_tensions(inst, mo.length_m, a, roping_ratio=self.shaft.roping_ratio)
+        a_ten = 0.0 if self.static_tension else a
+        ten = quasi_static_tensions(inst, mo.length_m, a_ten, roping_ratio=self.shaft.roping_ratio)
         sway = np.asarray(self.sway.sample(t_s), dtype=float)
         z = np.stack([mo.z_top_m, mo.z_top_m - mo.length_m], axis=1)
         zd = np.stack([mo.z_top_rate_m_s, mo.z_top_rate_m_s - mo.length_rate_m_s], axis=1)
@@ -185,8 +189,10 @@ def build_lift(
     """The model and its inputs; ``scenario.model.vertical_model: seed001`` gives the coupled seed-001 vertical."""
     guides_on = resolve_guides(case, moving)
     vertical = case_vertical(case)
-    model = RopeCarModel(case_params(case, guides_on, vertical))
-    return model, LiftInputs(case, case_shaft(case, vertical), motion, sway, shape)
+    params = case_params(case, guides_on, vertical)
+    model = RopeCarModel(params)
+    static = params.vertical and params.vertical_rigid_mode is not None
+    return model, LiftInputs(case, case_shaft(case, vertical), motion, sway, shape, static_tension=static)
 
 
 @dataclass

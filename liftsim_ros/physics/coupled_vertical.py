@@ -51,6 +51,21 @@ strains neither suspension sling; the tension then pulls the frame up
 (n times the rope tension: n falls) and the sheave rim down on the car side,
 as a free body of sheave and car requires.
 
+Reference state: the vertical DOFs are measured from the static equilibrium
+carried rigidly along the kinematic profile (rigid travel r per metre of car
+travel: αR = n, frame, car body, passengers 1, counterweight −1), not from
+the quasi-static state of the thesis model. The rigid-body inertia −(M r) a(t)
+therefore loads every vertical DOF, the drive's ideal feed-forward
+(rᵀ M r / n) a(t) acts on αR (rigid travel is balanced, so only the elastic
+response remains), and the rope model's tensions are the static ones
+(``LiftInputs.static_tension``): the inertial part of each rope's tension is
+its dynamic n EA e. This is what makes the drive's jerk excite the rope
+bounce, the car body on its isolation blocks and the passengers, as in seed
+001's own formulation (``test/test_coupled_vertical.py`` checks a trip of the
+coupled model against the standalone one). Lateral cost of the choice: the
+rope's own inertia m a (L − x) is then carried as a uniform dynamic tension
+rather than its gradient along the rope.
+
 Modelling choices (stated, not hidden):
 
 - Compensation: the rope model keeps the thesis's two compensating sections
@@ -248,7 +263,7 @@ def lift_params_nroping(
         if gains is None:
             kp, ki = opts.speed_controller_kp_nm_s_per_m, opts.speed_controller_ki_nm_per_m
             if kp is None or ki is None:
-                tuned = vn.speed_controller_gains(vertical, opts.speed_controller_bandwidth_hz)
+                tuned = vn.speed_controller_gains(vp, opts.speed_controller_bandwidth_hz)
                 kp = tuned[0] if kp is None else kp
                 ki = tuned[1] if ki is None else ki
             gains = (kp, ki)
@@ -281,6 +296,8 @@ def lift_params_nroping(
         ]
     )
     k_car, k_cw = series_stiffness(vp)
+    rigid = dict(zip(vn.dof_names(vp), vn.rigid_travel_mode(vp), strict=True))
+    r = np.array([rigid.get(nm, 0.0) for nm in names])
     return dataclasses.replace(
         base,
         vertical_names=names,
@@ -294,6 +311,8 @@ def lift_params_nroping(
         vertical_extra_K=k,
         vertical_lump_rope_mass=lump_rope_mass,
         vertical_section_damping=sec_damp if damping == "elements" else None,
+        vertical_rigid_mode=r,
+        vertical_feedforward_dof=d["alpha_r_m"],
         axial_length_ratio=np.array([n, 1.0, 1.0, n], dtype=float),
         axial_series_stiffness_n_m=np.array([k_car, math.inf, math.inf, k_cw]),
     )

@@ -159,6 +159,14 @@ class ModelParams:
     # stiffness in series with each section's ropes (terminals, pulley axles; all ropes together, rope
     # direction, N/m, shape (n_sections,), inf = rigid, the default)
     axial_series_stiffness_n_m: Array | None = None
+    # vertical DOFs measured from the static state carried rigidly along the profile (instead of the
+    # quasi-static one): r, shape (n_vert,), is each DOF's displacement per metre of car travel; the rigid
+    # body inertia −(M r) a_car(t) then loads the vertical DOFs, and the drive's ideal feed-forward
+    # (rᵀ M r / r_d) a_car(t) acts on DOF d = ``vertical_feedforward_dof`` (the sheave periphery); the
+    # inputs must then give the static tensions (``LiftInputs.static_tension``), the inertial part of the
+    # rope tension being the dynamic n EA e
+    vertical_rigid_mode: Array | None = None
+    vertical_feedforward_dof: int = -1
 
     @property
     def n_sections(self) -> int:
@@ -454,6 +462,13 @@ class RopeCarModel:
             K[vb:, vb:] += kv
             if self.params.vertical_lump_rope_mass:
                 M[vb:, vb:] += np.tensordot(self._nm * self._ratio * fr.length_m, self._MV, axes=1)
+            r = self.params.vertical_rigid_mode
+            if r is not None:
+                mr = M[vb:, vb:] @ r
+                F[vb:] -= mr * fr.car[2]
+                d = self.params.vertical_feedforward_dof
+                if d >= 0:
+                    F[vb + d] += float(r @ mr) / r[d] * fr.car[2]
             sd = self.params.vertical_section_damping
             if sd is not None:
                 c_sec = 2.0 * sd[0] * np.sqrt(k_ax * sd[1])
