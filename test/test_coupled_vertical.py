@@ -412,14 +412,19 @@ def _slope_stretch_m(model: RopeCarModel, fr, x_ext: np.ndarray) -> np.ndarray:
     return (us**2 * wg).sum(axis=(0, 2)) / (2.0 * fr.length_m)
 
 
-def test_nroping_stretching_is_conservative(case, seed2):
+@pytest.mark.parametrize("falls", [False, True])
+def test_nroping_stretching_is_conservative(case, seed2, falls):
     """The stretching forces of the 2:1 model (slings n L long, terminals and pulleys in series) are
-    −∇ of V = Σ ½ k_i δ_i², δ_i = (t_i − b_i)·u + S_i, with k_i and S_i computed here independently;
-    the model's Jacobian is the finite-difference derivative of its force."""
+    −∇ of V = Σ ½ k_g δ_g², δ_g = (t_g − b_g)·u + Σ_{i in g} S_i over the falls of each sling
+    (``falls``: the hitch falls are sections too, sharing the sling's tension), with k_g and S_i
+    computed here independently; the model's Jacobian is the finite-difference derivative of its
+    force."""
     c = case.with_options(n_modes=3, nonlinear=True, vertical=True, guides="on")
-    params = lift_params_nroping(c, seed2, True)
+    shaft = ShaftGeometry(c.installation.geometry, 2, falls)
+    params = lift_params_nroping(c, seed2, True, shaft=shaft)
     model = RopeCarModel(params)
-    inputs = _inputs(c, 84.0, HarmonicSway(0.3, 0.3, 0.1, 0.25), roping=2)
+    assert model.params.n_sections == (6 if falls else 4)
+    inputs = LiftInputs(c, shaft, Stationary(84.0), HarmonicSway(0.3, 0.3, 0.1, 0.25), CubicModeShape(), True)
     fr = inputs.frame(2.0)
     _, bnd = model.matrices(fr)
     vb, nv = model.vert_base, model.n_vert
@@ -438,15 +443,19 @@ def test_nroping_stretching_is_conservative(case, seed2):
         ]
     )  # fmt: skip
     tb = params.vertical_top_coef - params.vertical_bot_coef
+    np.testing.assert_allclose(tb[:, 4:], 0.0)  # the hitch falls carry no end coefficients of their own
+
+    sling = [0, 1, 2, 3, 0, 3][: model.params.n_sections]  # each section's sling (its group)
 
     def potential(q: np.ndarray) -> float:
         x_ext = model.extended(q, bnd)
-        delta = q[vb:] @ tb + _slope_stretch_m(model, fr, x_ext)
+        per_section = q[vb:] @ tb + _slope_stretch_m(model, fr, x_ext)
+        delta = np.array([per_section[[i for i, g in enumerate(sling) if g == k]].sum() for k in range(4)])
         return float(0.5 * np.sum(k_ax * delta**2))
 
     def force(q: np.ndarray) -> np.ndarray:
         out = model.nonlinear_force(fr, model.extended(q, bnd))
-        out[vb:] -= np.einsum("i,ai,bi,b->a", k_ax, tb, tb, q[vb:])  # the linear vertical part lives in K
+        out[vb:] -= np.einsum("i,ai,bi,b->a", k_ax, tb[:, :4], tb[:, :4], q[vb:])  # the linear part is in K
         return out
 
     rng = np.random.default_rng(3)
@@ -494,27 +503,35 @@ def test_speed_controller_drive(case, seed2):
 
 
 def test_nroping_case_builds_2to1_lateral_geometry(tmp_path, case):
-    """A case with vertical_model seed001 and a 2:1 vertical config: the model's inputs run the
-    sheave falls at twice the car speed and with half the 1:1 tension (Table 1, rope tension
-    ratio 1/n, rope weight aside)."""
+    """A case with vertical_model seed001 and a 2:1 vertical config: the sheave falls run at twice
+    the car speed, the hitch falls (``lateral_falls: all``, the default) stand still, and every fall
+    carries half the 1:1 tension (Table 1, rope tension ratio 1/n, rope weight aside); the rope
+    model gets the static tensions (the inertial part is its dynamic tension), the frequency
+    estimates the inertial ones."""
     from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
 
     c2 = case.with_options(vertical_model="seed001", vertical_config=str(ROOT / "config" / "vertical_2to1.yaml"))
     trip = SCurveTrip.plan(10.0, 200.0, DriveLimits(4.0, 1.0, 1.0), t0_s=0.0)
-    _, inputs = build_lift(c2, trip, HarmonicSway(0.0, 0.3, 0.0, 0.25), CubicModeShape(), True)
+    model, inputs = build_lift(c2, trip, HarmonicSway(0.0, 0.3, 0.0, 0.25), CubicModeShape(), True)
     _, inputs1 = build_lift(case, trip, HarmonicSway(0.0, 0.3, 0.0, 0.25), CubicModeShape(), True)
-    t = 20.0
-    fr, fr1 = inputs.frame(t), inputs1.frame(t)
-    v = trip.sample(t)[1]
-    assert v > 1.0
-    np.testing.assert_allclose(fr.w_m_s, [2 * v, v, -v, -2 * v], rtol=1e-12)
-    np.testing.assert_allclose(fr.length_m, fr1.length_m, rtol=1e-12)
-    np.testing.assert_allclose(fr.length_rate_m_s, fr1.length_rate_m_s, rtol=1e-12)
-    inst = case.installation
-    rope_w = inst.suspension.mass_per_length_kg_m * (G + trip.sample(t)[2]) * fr.length_m[0]
-    assert fr.tension_bot_n[0] * 2 == pytest.approx(fr1.tension_bot_n[0], rel=1e-12)
-    assert fr.tension_top_n[0] - fr.tension_bot_n[0] == pytest.approx(rope_w, rel=1e-9)
-    np.testing.assert_allclose(fr.tension_top_n[[1, 2]], fr1.tension_top_n[[1, 2]], rtol=1e-12)
+    assert model.params.section_names[4:] == ("susp_car_fall2", "susp_cw_fall2")
+    assert inputs.static_tension and not inputs1.static_tension
+    for t in (3.0, 20.0):  # accelerating, then at rated speed
+        fr, fr1 = inputs.frame(t), inputs1.frame(t)
+        _, v, a, _ = trip.sample(t)
+        np.testing.assert_allclose(fr.w_m_s, [2 * v, v, -v, -2 * v, 0.0, 0.0], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(fr.length_m[:4], fr1.length_m, rtol=1e-12)
+        np.testing.assert_allclose(fr.length_m[4:], fr1.length_m[[0, 3]], rtol=1e-12)
+        np.testing.assert_allclose(fr.length_rate_m_s[:4], fr1.length_rate_m_s, rtol=1e-12)
+        inertial = inputs.tensions(t, inertial=True)
+        assert 2 * inertial.bottom_n[0] == pytest.approx(fr1.tension_bot_n[0], rel=1e-12)
+        np.testing.assert_allclose(inertial.bottom_n[4:], inertial.bottom_n[[0, 3]], rtol=1e-12)
+        rope_w = case.installation.suspension.mass_per_length_kg_m * (G + a) * fr.length_m[0]
+        assert inertial.top_n[0] - inertial.bottom_n[0] == pytest.approx(rope_w, rel=1e-9)
+        static = inputs.tensions(t, inertial=False)
+        np.testing.assert_allclose(fr.tension_bot_n, static.bottom_n, rtol=1e-12)
+        np.testing.assert_allclose(inertial.top_n[[1, 2]], fr1.tension_top_n[[1, 2]], rtol=1e-12)
+    assert abs(trip.sample(3.0)[2]) > 0.5  # the first instant really is accelerating
 
 
 def test_trip_matches_the_standalone_seed001_model(seed2):
@@ -603,3 +620,51 @@ def test_trip_matches_the_standalone_seed001_model(seed2):
         print(f"{key}: standalone {getattr(rq_s, key):.5f}, coupled {getattr(rq_c, key):.5f}")
         assert getattr(rq_c, key) == pytest.approx(getattr(rq_s, key), rel=0.01)
     assert rq_s.max_pk_pk_z_m_s2 > 0.02  # the drive excites a vibration worth measuring
+
+
+def _falls_model(case: LiftCase, seed: vn.VerticalParams, falls: bool, guides_on: bool = True):
+    shaft = ShaftGeometry(case.installation.geometry, seed.roping.ratio, falls)
+    return RopeCarModel(lift_params_nroping(case, seed, guides_on, shaft=shaft)), shaft
+
+
+def test_falls_leave_the_vertical_structure_unchanged(case, seed2):
+    """With the hitch falls as lateral sections the vertical block of M, C and K is the same: the
+    sling (its length n L, mass, terminals, pulleys, dashpot) stays on the sheave fall."""
+    (m4, s4), (m6, s6) = _falls_model(case, seed2, False), _falls_model(case, seed2, True)
+    assert m6.params.section_names[4:] == ("susp_car_fall2", "susp_cw_fall2")
+    sway = HarmonicSway(0.0, 0.3, 0.0, 0.25)
+    for ht in (0.0, 84.0, 236.0):
+        a, _ = m4.matrices(LiftInputs(case, s4, Stationary(ht), sway, CubicModeShape()).frame(0.0))
+        b, _ = m6.matrices(LiftInputs(case, s6, Stationary(ht), sway, CubicModeShape()).frame(0.0))
+        v4, v6 = m4.vert_base, m6.vert_base
+        for x, y in ((a.M, b.M), (a.C, b.C), (a.K, b.K)):
+            np.testing.assert_allclose(y[v6:, v6:], x[v4:, v4:], rtol=1e-12)
+
+
+def test_parked_2to1_falls_swing_together_and_add_their_stretching(case, seed2):
+    """Car parked at 84 m, a third of the thesis sway, 2:1. Parked, the two falls of a sling have
+    the same length, tension, material speed (0) and end motions, so they swing alike (to 1e-9);
+    their shared tension then carries the stretching of both, and the car body's 2Ω response is
+    larger than with only the sheave falls swinging (measured ×1.74)."""
+    c = case.with_options(n_modes=4, nonlinear=True, vertical=True, guides="on")
+    sway = HarmonicSway(0.30, 0.30, 0.35 / 3.0, 0.25, ramp_s=10.0)
+    amp = {}
+    for falls in (False, True):
+        model, shaft = _falls_model(c, seed2, falls)
+        inputs = LiftInputs(c, shaft, Stationary(84.0), sway, CubicModeShape(), static_tension=True)
+        res = simulate(model, inputs, 120.0, out_dt_s=0.05, dt_s=0.02)
+        sel = res.t_s >= 40.0
+        ca = model.vert_base + model.params.vertical_names.index("y_ca_m")
+        amp[falls] = np.ptp(res.q[sel, ca]) / 2
+        if falls:
+            nm = model.params.n_modes
+            for p in range(2):
+                base = model.lat_base[p]
+                for lead, fall in ((0, 4), (3, 5)):
+                    a = res.q[:, base + lead * nm : base + (lead + 1) * nm]
+                    b = res.q[:, base + fall * nm : base + (fall + 1) * nm]
+                    assert np.max(np.abs(a)) > 0.05
+                    np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * np.max(np.abs(a)))
+    print(f"2:1 car body 2Ω amplitude: sheave falls only {amp[False]:.3e} m, all falls {amp[True]:.3e} m "
+          f"(x{amp[True] / amp[False]:.2f})")
+    assert amp[True] > 1.3 * amp[False]

@@ -13,10 +13,11 @@ import pytest
 import scipy.linalg as sla
 from fd_oracle import junction_frequencies_fd, simulate_moving_string_fd, string_frequencies_fd
 
-from liftsim_ros.physics.builders import build_lift, build_rig
+from liftsim_ros.physics.builders import build_lift, build_rig, lift_params
 from liftsim_ros.physics.config import LiftCase, RigCase, parse_case
 from liftsim_ros.physics.geometry import ShaftGeometry
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
+from liftsim_ros.physics.model import RopeCarModel
 from liftsim_ros.physics.modes import FrequencyAnalyser
 from liftsim_ros.physics.stepper import simulate
 from liftsim_ros.physics.sway import CubicModeShape, HarmonicSway
@@ -101,15 +102,17 @@ def test_rig_frequencies_match_fd(rig_dict):
         assert rel.max() < 0.01
 
 
-@pytest.mark.parametrize("roping", [1, 2])
-def test_moving_car_history_matches_fd(highrise_dict, roping):
+@pytest.mark.parametrize(("roping", "section"), [(1, 0), (2, 0), (2, 4)])
+def test_moving_car_history_matches_fd(highrise_dict, roping, section):
     """Car-side suspension rope while the car travels 20 → 150 m at 4 m/s through its 0.30 Hz resonance.
 
     ``roping`` 2: the same shaft with 2:1 roping. Section 1 is then the fall
     over the traction sheave: its rope runs at w = 2 v (while its length still
     changes at −v) and carries half the 1:1 tension (Table 1, 1/n), so the
     resonance is met at another car height; the oracle gets w = 2 v and the
-    2:1 tensions, the model the 2:1 shaft geometry.
+    2:1 tensions, the model the 2:1 shaft geometry. ``section`` 4 is the 2:1 sling's other fall
+    (car pulley to the dead-end hitch, ``susp_car_fall2``): same length and tension, but its rope
+    stands still (w = 0) while the fall shortens; the oracle gets w = 0.
 
     Model: lift with nonlinear and vertical off, guides off (the car end
     follows the building, ξ(ht)), undamped, N = 4, dt = 10 ms. Oracle:
@@ -129,7 +132,8 @@ def test_moving_car_history_matches_fd(highrise_dict, roping):
         highrise_dict["installation"][key]["lateral_damping_ratio"] = 0.0
     case = _lift(highrise_dict, n_modes=4, nonlinear=False, vertical=False, guides="off")
     inst = case.installation
-    shaft = ShaftGeometry(inst.geometry, roping)
+    shaft = ShaftGeometry(inst.geometry, roping, falls=section >= 4)
+    w_factor = float(shaft.motion(0.0, 1.0, 0.0).w_m_s[section])  # rope speed per unit car speed
     shape = CubicModeShape()
     sway = HarmonicSway(0.9, 0.30, 0.35, 0.25, ramp_s=5.0)
     trip = SCurveTrip.plan(20.0, 150.0, DriveLimits(4.0, 1.8, 1.8), t0_s=5.0)
@@ -139,8 +143,8 @@ def test_moving_car_history_matches_fd(highrise_dict, roping):
 
     def tension(s: np.ndarray, t: float) -> np.ndarray:
         ht, _, a, _ = trip.sample(t)
-        ten = quasi_static_tensions(inst, shaft.lengths_m(ht), a, roping_ratio=roping)
-        return ten.top_n[0] + (ten.bottom_n[0] - ten.top_n[0]) * np.asarray(s)
+        ten = quasi_static_tensions(inst, shaft.lengths_m(ht)[:4], a, roping_ratio=roping)
+        return ten.top_n[0] + (ten.bottom_n[0] - ten.top_n[0]) * np.asarray(s)  # every car-side fall
 
     def v_top(t: float) -> tuple[float, float, float]:
         sv = sway.sample(t)[0]
@@ -161,27 +165,30 @@ def test_moving_car_history_matches_fd(highrise_dict, roping):
     s_out = np.array([0.25, 0.5])
     fd = simulate_moving_string_fd(
         lambda t: h0, lambda t: trip.sample(t)[0],
-        lambda t: roping * trip.sample(t)[1], lambda t: roping * trip.sample(t)[2],
+        lambda t: w_factor * trip.sample(t)[1], lambda t: w_factor * trip.sample(t)[2],
         tension, m, 0.0, lambda t: v_top(t)[0], lambda t: v_bot(t)[0], t_end, times, s_out,
         n_points=100, rtol=1e-8, atol=1e-10,
         z_top_derivs_fn=lambda t: (h0, 0.0, 0.0), z_bot_derivs_fn=lambda t: trip.sample(t)[:3],
         v_top_derivs_fn=v_top, v_bot_derivs_fn=v_bot,
     )  # fmt: skip
     model, inputs = build_lift(case, trip, sway, shape, moving=True)
-    inputs.shaft = shaft  # the 2:1 lateral geometry (build_lift takes it from a seed-001 vertical config)
-    assert model.n_junctions == (0, 0)
+    # the 2:1 lateral geometry (build_lift takes it from a seed-001 vertical config)
+    model = RopeCarModel(lift_params(case, False, shaft))
+    inputs.shaft = shaft
+    assert model.n_junctions == (0, 0) and model.params.n_sections == (6 if section >= 4 else 4)
     res = simulate(model, inputs, t_end, out_dt_s=0.1, dt_s=0.01)
     n = min(len(times), len(res.t_s))
     np.testing.assert_allclose(res.t_s[:n], times[:n], atol=1e-9)
     v = np.array(
         [
-            model.displacement_field(inputs.frame(t), q, s_out, None)[0][0, 0]
+            model.displacement_field(inputs.frame(t), q, s_out, None)[0][0, section]
             for t, q in zip(res.t_s[:n], res.q[:n], strict=True)
         ]
     )
     err = np.abs(v - fd[:n]).max(axis=0) / np.abs(fd[:n]).max(axis=0)
     print(
-        f"{roping}:1, moving car 20->150 m at 4 m/s: max|V_FD| = {np.abs(fd).max(axis=0)} m, "
+        f"{roping}:1 {model.params.section_names[section]} (w = {w_factor:g} v), moving car 20->150 m at 4 m/s: "
+        f"max|V_FD| = {np.abs(fd).max(axis=0)} m, "
         f"max|dV|/max|V| at s = 0.25, 0.5: {err}"
     )
     assert np.abs(fd[:n, 1]).max() > 1.0  # the passage through resonance is really in the history

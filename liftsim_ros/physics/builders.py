@@ -28,7 +28,7 @@ from liftsim_ros.physics.model import (
     RopeCarModel,
 )
 from liftsim_ros.physics.sway import F, xi_at_moving_point
-from liftsim_ros.physics.tension import quasi_static_tensions
+from liftsim_ros.physics.tension import SectionTensions, quasi_static_tensions
 
 if TYPE_CHECKING:
     from liftsim_ros.physics.vertical_nroping import VerticalParams
@@ -78,12 +78,23 @@ class LiftInputs:
     # (``ModelParams.vertical_rigid_mode``, the coupled seed-001 structure)
     static_tension: bool = False
 
+    def tensions(self, t_s: float, inertial: bool | None = None) -> SectionTensions:
+        """Per-rope tensions of every section at ``t_s``, with the rigid-body inertia of the profile
+        (``inertial``; default: unless ``static_tension``)."""
+        ht, _, a, _ = self.motion.sample(t_s)
+        inertial = not self.static_tension if inertial is None else inertial
+        lengths = self.shaft.lengths_m(ht)[:4]
+        ten = quasi_static_tensions(
+            self.case.installation, lengths, a if inertial else 0.0, roping_ratio=self.shaft.roping_ratio
+        )
+        side = self.shaft.side_index
+        return SectionTensions(ten.top_n[side], ten.bottom_n[side])
+
     def frame(self, t_s: float) -> InputFrame:
         inst = self.case.installation
         ht, v, a, j = self.motion.sample(t_s)
         mo = self.shaft.motion(ht, v, a)
-        a_ten = 0.0 if self.static_tension else a
-        ten = quasi_static_tensions(inst, mo.length_m, a_ten, roping_ratio=self.shaft.roping_ratio)
+        ten = self.tensions(t_s)
         sway = np.asarray(self.sway.sample(t_s), dtype=float)
         z = np.stack([mo.z_top_m, mo.z_top_m - mo.length_m], axis=1)
         zd = np.stack([mo.z_top_rate_m_s, mo.z_top_rate_m_s - mo.length_rate_m_s], axis=1)
@@ -107,32 +118,40 @@ class LiftInputs:
         )
 
 
-def lift_params(case: LiftCase, guides_on: bool) -> ModelParams:
-    """Model constants of the four-section 1:1 lift (sections in :data:`SECTION_NAMES` order)."""
+def lift_params(case: LiftCase, guides_on: bool, shaft: ShaftGeometry | None = None) -> ModelParams:
+    """Model constants of the lift: the four sections of :data:`SECTION_NAMES`, then the extra falls of
+    an n:1 ``shaft`` built with ``falls=True`` (suspension ropes, top end on the building, bottom end on
+    the car or the counterweight, one tension with their side's sheave fall: ``strain_group``)."""
     inst = case.installation
     opts = case.scenario.model
     susp, comp = inst.suspension, inst.compensating
-    ropes = (susp, comp, comp, susp)
-    kinds = np.empty((2, 4, 2), dtype=np.int64)
+    side = np.arange(4) if shaft is None else shaft.side_index
+    names = SECTION_NAMES if shaft is None else shaft.section_names
+    n_sec = len(names)
+    ropes = [(susp, comp, comp, susp)[k] for k in side]
     car_end = END_DOF if guides_on else END_BUILDING
+    side_kinds = [
+        [END_BUILDING, car_end],
+        [car_end, END_GROUND],
+        [END_BUILDING, END_GROUND],
+        [END_BUILDING, END_BUILDING],
+    ]
+    kinds = np.empty((2, n_sec, 2), dtype=np.int64)
     for p in range(2):
-        kinds[p] = [
-            [END_BUILDING, car_end],
-            [car_end, END_GROUND],
-            [END_BUILDING, END_GROUND],
-            [END_BUILDING, END_BUILDING],
-        ]
+        kinds[p] = [side_kinds[k] for k in side]
+    car_ends = ((0, 1), (1, 0), *((i, 1) for i in range(4, n_sec) if side[i] == 0))
     junctions: list[tuple[Junction, ...]] = []
     for k in (inst.guides.in_plane_stiffness_n_m, inst.guides.out_of_plane_stiffness_n_m):
         if guides_on:
             c = 2.0 * inst.guides.damping_ratio * math.sqrt(k * inst.car_kg)
-            junctions.append((Junction("car", inst.car_kg, k, c, ((0, 1), (1, 0)), True),))
+            junctions.append((Junction("car", inst.car_kg, k, c, car_ends, True),))
         else:
             junctions.append(())
     zeta = np.array([[r.lateral_damping_ratio for r in ropes]] * 2)
+    extra = n_sec - 4
     return ModelParams(
         n_modes=opts.n_modes,
-        section_names=SECTION_NAMES,
+        section_names=names,
         n_ropes=np.array([float(r.count) for r in ropes]),
         mass_per_length_kg_m=np.array([r.mass_per_length_kg_m for r in ropes]),
         ea_one_rope_n=np.array([r.axial_stiffness_one_rope_n for r in ropes]),
@@ -141,13 +160,14 @@ def lift_params(case: LiftCase, guides_on: bool) -> ModelParams:
         junctions=(junctions[0], junctions[1]),
         vertical_names=("car", "comp_sheave", "counterweight"),
         vertical_mass_kg=np.array([inst.car_kg, inst.comp_sheave_kg, inst.counterweight_kg]),
-        vertical_top=np.array([-1, 0, 2, -1], dtype=np.int64),
-        vertical_bot=np.array([0, 1, 1, 2], dtype=np.int64),
+        vertical_top=np.array([-1, 0, 2, -1] + [-1] * extra, dtype=np.int64),
+        vertical_bot=np.array([0, 1, 1, 2] + [-1] * extra, dtype=np.int64),
         vertical_damping_ratio=inst.vertical_damping_ratio,
         nonlinear=opts.nonlinear,
         vertical=opts.vertical,
         building_height_m=inst.building.height_m,
         slack_clip=opts.slack == "clip",
+        strain_group=side.copy() if extra else None,
     )
 
 
@@ -168,9 +188,11 @@ def case_vertical(case: LiftCase) -> VerticalParams | None:
 
 
 def case_shaft(case: LiftCase, vertical: VerticalParams | None = None) -> ShaftGeometry:
-    """The shaft geometry of a case, with the seed-001 roping ratio when it has one."""
+    """The shaft geometry of a case, with the seed-001 roping ratio when it has one (and its extra falls
+    as sections with ``scenario.model.lateral_falls: all``)."""
     vertical = vertical if vertical is not None else case_vertical(case)
-    return ShaftGeometry(case.installation.geometry, 1 if vertical is None else vertical.roping.ratio)
+    ratio = 1 if vertical is None else vertical.roping.ratio
+    return ShaftGeometry(case.installation.geometry, ratio, falls=case.scenario.model.lateral_falls == "all")
 
 
 def case_params(case: LiftCase, guides_on: bool, vertical: VerticalParams | None = None) -> ModelParams:
@@ -180,7 +202,7 @@ def case_params(case: LiftCase, guides_on: bool, vertical: VerticalParams | None
         return lift_params(case, guides_on)
     from liftsim_ros.physics.coupled_vertical import lift_params_nroping
 
-    return lift_params_nroping(case, vertical, guides_on)
+    return lift_params_nroping(case, vertical, guides_on, shaft=case_shaft(case, vertical))
 
 
 def build_lift(

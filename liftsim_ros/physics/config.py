@@ -261,7 +261,10 @@ class ModelOptions:
     traction sheave follows the profile: 'held' (brake / stiff position loop,
     default), 'free' or 'speed_controller' (PI loop; gains
     ``speed_controller_kp_nm_s_per_m`` and ``speed_controller_ki_nm_per_m``,
-    by default tuned to ``speed_controller_bandwidth_hz``).
+    by default tuned to ``speed_controller_bandwidth_hz``). ``lateral_falls``
+    (n:1 roping only): 'all' (default) models every fall of each sling as a
+    lateral section sharing the sling's tension; 'sheave' only the falls over
+    the traction sheave (the others stretch with the sling but do not swing).
     """
 
     n_modes: int = 4
@@ -272,6 +275,7 @@ class ModelOptions:
     vertical_model: str = "thesis"
     vertical_config: str | None = None
     vertical_drive: str = "held"
+    lateral_falls: str = "all"
     speed_controller_bandwidth_hz: float = 1.5
     speed_controller_kp_nm_s_per_m: float | None = None
     speed_controller_ki_nm_per_m: float | None = None
@@ -387,6 +391,7 @@ def _model(sec: _Section) -> ModelOptions:
         vertical_model=sec.choice("vertical_model", ("thesis", "seed001"), "thesis"),
         vertical_config=_vertical_config(sec),
         vertical_drive=sec.choice("vertical_drive", ("held", "free", "speed_controller"), "held"),
+        lateral_falls=sec.choice("lateral_falls", ("all", "sheave"), "all"),
         speed_controller_bandwidth_hz=sec.num("speed_controller_bandwidth_hz", 1.5, gt=0.0, le=50.0),
         speed_controller_kp_nm_s_per_m=(
             sec.num("speed_controller_kp_nm_s_per_m", ge=0.0) if sec.has("speed_controller_kp_nm_s_per_m") else None

@@ -136,6 +136,7 @@ from liftsim_ros.physics import roping
 from liftsim_ros.physics import vertical_nroping as vn
 from liftsim_ros.physics.builders import lift_params
 from liftsim_ros.physics.config import LiftCase
+from liftsim_ros.physics.geometry import ShaftGeometry
 from liftsim_ros.physics.model import Array, ModelParams
 
 VERTICAL_NAMES: tuple[str, ...] = ("y_fr_m", "y_cs_m", "y_cw_m", "alpha_r_m", "y_ma_m", "y_ca_m", "y_pa_m")
@@ -235,6 +236,7 @@ def lift_params_nroping(
     lump_rope_mass: bool = True,
     damping: Literal["elements", "modal"] = "elements",
     gains: tuple[float, float] | None = None,
+    shaft: ShaftGeometry | None = None,
 ) -> ModelParams:
     """Model constants of the 1:1 or n:1 lift with seed 001's vertical structure (module notes).
 
@@ -244,6 +246,11 @@ def lift_params_nroping(
     ``damping="modal"`` replaces every vertical damper by the thesis's modal
     damping, ratio ``vertical_damping_ratio`` on every mode of the coupled
     vertical mass–spring system (cheaper to integrate: proportional damping).
+    ``shaft``: the lateral sections (default the four, the sheave falls); one
+    built with ``falls=True`` adds the other falls of each sling, which share
+    its tension (``strain_group``) and carry no vertical coefficients of their
+    own (the sling's elongation, length n L, mass and series elements stay
+    on its sheave fall).
     """
     opts = case.scenario.model
     sheave = sheave if sheave is not None else opts.vertical_drive  # type: ignore[assignment]
@@ -251,8 +258,10 @@ def lift_params_nroping(
         raise ConfigError("sheave", sheave, "must be 'held', 'free' or 'speed_controller'")
     if damping not in ("elements", "modal"):
         raise ConfigError("damping", damping, "must be 'elements' or 'modal'")
-    base = lift_params(case, guides_on)
     vp = harmonised_vertical(vertical, case)
+    if shaft is not None and shaft.roping_ratio != vp.roping.ratio:
+        raise ConfigError("shaft.roping_ratio", shaft.roping_ratio, f"must equal roping.ratio {vp.roping.ratio}")
+    base = lift_params(case, guides_on, shaft)
     names = vertical_names(vp)
     n_vert, n_sec = len(names), base.n_sections
     m, c, k = non_rope_matrices(vp, names, brake=sheave == "held")
@@ -289,10 +298,11 @@ def lift_params_nroping(
     suspended = ms.frame_kg + ms.car_kg + vp.passengers.mass_kg
     zeta_s, zeta_c = vp.roping.rope_damping_ratio, inst.vertical_damping_ratio
     # seed 001's c_f = 2 ς sqrt(k_f m / n²) on the rope-direction element
+    extra = n_sec - 4  # the other falls: no vertical elements of their own
     sec_damp = np.array(
         [
-            [zeta_s, zeta_c, zeta_c, zeta_s],
-            [suspended / n**2, inst.comp_sheave_kg, inst.comp_sheave_kg, ms.counterweight_kg / n**2],
+            [zeta_s, zeta_c, zeta_c, zeta_s] + [0.0] * extra,
+            [suspended / n**2, inst.comp_sheave_kg, inst.comp_sheave_kg, ms.counterweight_kg / n**2] + [0.0] * extra,
         ]
     )
     k_car, k_cw = series_stiffness(vp)
@@ -313,6 +323,6 @@ def lift_params_nroping(
         vertical_section_damping=sec_damp if damping == "elements" else None,
         vertical_rigid_mode=r,
         vertical_feedforward_dof=d["alpha_r_m"],
-        axial_length_ratio=np.array([n, 1.0, 1.0, n], dtype=float),
-        axial_series_stiffness_n_m=np.array([k_car, math.inf, math.inf, k_cw]),
+        axial_length_ratio=np.array([n, 1.0, 1.0, n] + [1.0] * extra, dtype=float),
+        axial_series_stiffness_n_m=np.array([k_car, math.inf, math.inf, k_cw] + [math.inf] * extra),
     )

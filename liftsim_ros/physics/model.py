@@ -167,6 +167,10 @@ class ModelParams:
     # rope tension being the dynamic n EA e
     vertical_rigid_mode: Array | None = None
     vertical_feedforward_dof: int = -1
+    # sections that share one tension (the falls of an n:1 sling over free pulleys), shape (n_sections,):
+    # equal ids form a group; its first section (the lead) carries the sling's end coefficients, axial
+    # length and series stiffness, the others only add their slope stretching and feel the tension
+    strain_group: NDArray[np.int64] | None = None
 
     @property
     def n_sections(self) -> int:
@@ -319,6 +323,13 @@ class RopeCarModel:
             if axial.shape != (n_sec,) or not np.all(valid):
                 raise ValueError(f"{axial_name} must have shape {(n_sec,)} with every entry valid, got {axial}")
         self._has_series = bool(np.any(np.isfinite(self._k_series)))
+        group = np.arange(n_sec) if p.strain_group is None else np.asarray(p.strain_group, dtype=np.int64)
+        if group.shape != (n_sec,):
+            raise ValueError(f"strain_group must have shape {(n_sec,)}, got {group.shape}")
+        ids = list(dict.fromkeys(group.tolist()))
+        self._G = np.array([group == g for g in ids], dtype=float)  # (n_groups, n_sections)
+        self._lead = np.array([int(np.argmax(group == g)) for g in ids], dtype=np.int64)
+        self._grouped = len(ids) < n_sec
         self._general_vertical = (
             p.vertical_top_coef is not None
             or p.vertical_bot_coef is not None
@@ -391,6 +402,10 @@ class RopeCarModel:
                 self._inc[p.vertical_top[i], i] -= 1.0
             if p.vertical_bot[i] >= 0:
                 self._inc[p.vertical_bot[i], i] += 1.0
+        if self._grouped and self.n_vert:
+            followers = np.setdiff1d(np.arange(n_sec), self._lead)
+            if np.any(self._inc[:, followers]) or np.any(self._MV[followers]):
+                raise ValueError("strain_group: only a group's first section may carry vertical end coefficients")
         # the A0 (uniform tension) pattern of each section, for the Jacobian
         self._GA0 = self._GK[5::7]
         self._cv_lengths: Array | None = None
@@ -548,12 +563,17 @@ class RopeCarModel:
         quad = (a * a0a).sum(axis=(0, 2))
         L = fr.length_m
         flex = self.axial_stiffness_n_m(fr) / self._nEA  # 1 / L for a rigid-ended 1:1 section
-        slope = quad / (2.0 * L) * flex
-        if self.n_vert:
-            u = x_ext[self.vert_base : self.vert_base + self.n_vert]
-            e = slope - (u @ self._inc) * flex
-        else:
-            e = slope
+        stretch = quad / (2.0 * L)  # S_i = ½ ∫ (V_z² + W_z²) dz, m
+        elong = -(x_ext[self.vert_base : self.vert_base + self.n_vert] @ self._inc) if self.n_vert else 0.0
+        if self._grouped:  # one tension per sling: the lead's stiffness on the whole group's elongation
+            G, f_lead = self._G, flex[self._lead]
+            s_g = G @ stretch
+            u_g = G @ elong if self.n_vert else 0.0
+            slope = G.T @ (f_lead * s_g)
+            e = G.T @ (f_lead * (s_g + u_g))
+            return e, slope, a0a
+        slope = stretch * flex
+        e = slope + elong * flex
         return e, slope, a0a
 
     def strain_floor(self, fr: InputFrame) -> Array:
@@ -565,6 +585,8 @@ class RopeCarModel:
         if not self.params.slack_clip:
             return e, np.zeros(e.shape, dtype=bool)
         floor = self.strain_floor(fr)
+        if self._grouped:  # a sling is slack where its lowest tension anywhere reaches zero
+            floor = self._G.T @ np.where(self._G > 0.0, floor[None, :], -np.inf).max(axis=1)
         slack = e < floor
         return np.where(slack, floor, e), slack
 
@@ -612,6 +634,8 @@ class RopeCarModel:
             grad[:, self.vert_base : self.vert_base + self.n_vert] = -self._inc.T
         gd = grad[:, :n]
         w = np.where(slack, 0.0, k_ax)
+        if self._grouped:  # ∇δ_g = Σ_{i in g} ∇δ_i, weighted by the lead's stiffness
+            gd, w = self._G @ gd, w[self._lead]
         J = -(gd.T * w) @ gd
         if self.n_vert:
             vb = self.vert_base

@@ -97,14 +97,16 @@ class FrequencyAnalyser:
         return out
 
     def car_side_hz(self, height_m: float, n: int = 4) -> Array:
-        """Coupled car-side frequencies (suspension + car on guides + compensating), ``(2, n)``."""
+        """Coupled car-side frequencies (suspension falls + car on guides + compensating), ``(2, n)``."""
         fr = self._frame(height_m, 0.0)
         nm = self.n_modes
+        n_sec = self.coupled.params.n_sections
+        car_side = [0, 1] + [i for i in range(4, n_sec) if self.shaft.side_index[i] == 0]
         out = np.zeros((2, n))
         for p in range(2):
             base = self.coupled.lat_base[p]
-            idx = np.concatenate([base + np.arange(2 * nm), [base + 4 * nm]])
-            out[p] = self._block(self.coupled, fr, idx, n)
+            idx = np.concatenate([base + i * nm + np.arange(nm) for i in car_side] + [[base + n_sec * nm]])
+            out[p] = self._block(self.coupled, fr, idx.astype(np.int64), n)
         return out
 
     def vertical_hz(self, height_m: float, n: int = 3) -> Array:

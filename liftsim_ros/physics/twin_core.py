@@ -13,6 +13,7 @@ Nothing here imports rclpy: the same numbers come out live and in batch.
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -244,7 +245,9 @@ class TwinCore:
         # else the car (thesis model)
         names = self.model.params.vertical_names
         self._car_body = names.index("y_ca_m") if "y_ca_m" in names else 0
-        self.envelope_m = np.zeros((2, self.model.params.n_sections, n_points))
+        # the contract's four sections (an n:1 sling's other falls are in the model, not published)
+        self.n_published = min(4, self.model.params.n_sections)
+        self.envelope_m = np.zeros((2, self.n_published, n_points))
         self._analyser: FrequencyAnalyser | None = None
 
     # -- inputs -----------------------------------------------------------
@@ -287,11 +290,11 @@ class TwinCore:
         fr = self.frame()
         model = self.model
         nm = model.params.n_modes
-        n_sec = model.params.n_sections
+        n_sec = self.n_published
         bnd = model.boundary_motion(fr)
-        a = model.section_coeffs(model.extended(st.q, bnd))
+        a = model.section_coeffs(model.extended(st.q, bnd))[:, :n_sec]
         absolute = a @ self._phi.T
-        z = fr.z_top_m[:, None] - np.outer(fr.length_m, self.s_points)
+        z = fr.z_top_m[:n_sec, None] - np.outer(fr.length_m[:n_sec], self.s_points)
         s_rel = (z / model.params.building_height_m).reshape(-1)
         psi = np.asarray(self.shape.value(s_rel)).reshape(z.shape)
         rel = absolute - psi[None] * fr.sway[:, 0][:, None, None]
@@ -306,7 +309,10 @@ class TwinCore:
         modal_rate = np.stack(
             [st.v[model.lat_base[p] : model.lat_base[p] + n_sec * nm].reshape(n_sec, nm) for p in range(2)]
         )
-        freq = string_frequencies_hz(fr, model.params.mass_per_length_kg_m, nm)
+        if self.inputs.static_tension:  # the frequencies see the rigid-body inertia the ropes carry
+            ten = self.inputs.tensions(st.t_s, inertial=True)
+            fr = dataclasses.replace(fr, tension_top_n=ten.top_n, tension_bot_n=ten.bottom_n)
+        freq = string_frequencies_hz(fr, model.params.mass_per_length_kg_m, nm)[:, :n_sec]
         vert = st.q[model.vert_base : model.vert_base + model.n_vert].copy()
         acc = self._car_acceleration(fr)
         return TwinSnapshot(
@@ -400,7 +406,7 @@ def forecast_trip(
 
     wall0 = time.perf_counter()
     twin = TwinCore(case, sway, profile, t0_s, None, n_points, moving=moving, method=method, q0=q0, v0=v0)
-    n_sec = twin.model.params.n_sections
+    n_sec = twin.n_published
     worst = np.zeros((2, n_sec))
     at_t = np.zeros((2, n_sec))
     at_h = np.zeros((2, n_sec))
