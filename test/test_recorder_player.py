@@ -340,7 +340,11 @@ def test_player_replays_in_order_at_double_rate_with_clock(ros: Any, node: Node,
     finally:
         _close(ros, p)
     assert p.error == "" and p.published == len(items)
-    assert [(t, d) for t, d, _ in sink.got] == [(t, d) for t, d, _ in items]
+    # in order on every topic; across topics DDS gives no delivery order between separate readers
+    # (a loaded machine once swapped two messages 12.5 ms apart on /play/a and /play/b)
+    for topic in ("/play/a", "/play/b"):
+        assert sink.on(topic) == [d for t, d, _ in items if t == topic]
+    assert sorted((t, d) for t, d, _ in sink.got) == sorted((t, d) for t, d, _ in items)
     span = sink.got[-1][2] - sink.got[0][2]
     bag_span = (items[-1][2] - items[0][2]) / 1e9
     assert 0.25 * bag_span / 2 < span < bag_span, span  # about half the bag's 0.95 s
