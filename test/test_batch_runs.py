@@ -206,3 +206,20 @@ def test_bagio_needs_inputs(tmp_path: Path) -> None:
         bag.write("/clock", 1, m.clock_msg(1))
     with pytest.raises(BagError, match="no /building/sway/state"):
         bagio.read_inputs(tmp_path / "b")
+
+
+def test_coupled_2to1_case_simulates_and_reports_ride_quality(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """config/midrise_2to1.yaml (seed-001 structure coupled, 2:1 with every fall a section, PI speed
+    loop) through the whole batch path: twin, forecast, crossings, bag, report with the ISO table."""
+    out = tmp_path / "mid"
+    args = ["simulate", str(CONFIG / "midrise_2to1.yaml"), "--out", str(out), "--modes", "2", "--quiet"]
+    assert main([*args, "--duration", "12", "--rate", "250"]) == 0
+    text = capsys.readouterr().out
+    assert "midrise-2to1" in text and "resonance crossings passed" in text
+    for sec in contract.SECTIONS:
+        assert sec in text
+    assert main(["report", str(out), "--out", str(tmp_path / "rep")]) == 0
+    rep = capsys.readouterr().out
+    assert "ISO 18738-1 ride quality" in rep and "Max acceleration" in rep

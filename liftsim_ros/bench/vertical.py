@@ -31,7 +31,9 @@ from liftsim_ros.physics.vertical_nroping import load_vertical_params
 CONFIG_DIR = Path(__file__).resolve().parent.parent.parent / "config"
 DEFAULT_VERTICAL_CONFIG = CONFIG_DIR / "vertical_1to1.yaml"
 VERTICAL_2TO1 = CONFIG_DIR / "vertical_2to1.yaml"
-VARIANTS: tuple[str, ...] = ("off", "thesis", "seed001", "seed001_modal", "seed001_2to1", "seed001_2to1_speed")
+VARIANTS: tuple[str, ...] = (
+    "off", "thesis", "seed001", "seed001_modal", "seed001_2to1", "seed001_2to1_speed", "seed001_2to1_sheave_falls"
+)
 
 
 def run_vertical_bench(
@@ -47,8 +49,10 @@ def run_vertical_bench(
     ``seed001`` (coupled, seed-001 element dampers), ``seed001_modal``
     (coupled, modal ζ_long damping instead), ``seed001_2to1`` (the same shaft
     roped 2:1 with ``config/vertical_2to1.yaml``: pulleys and terminals in
-    series, sheave falls at 2 v, sheave held) and ``seed001_2to1_speed`` (that,
-    with the PI speed controller on the sheave).
+    series, every fall a lateral section, sheave held), ``seed001_2to1_speed``
+    (that, with the PI speed controller on the sheave) and
+    ``seed001_2to1_sheave_falls`` (held, only the falls over the traction
+    sheave as lateral sections: ``lateral_falls: sheave``).
     """
     base = load_lift_case(config)
     vcfg = Path(vertical_config) if vertical_config is not None else DEFAULT_VERTICAL_CONFIG
@@ -62,8 +66,10 @@ def run_vertical_bench(
             case = base.with_options(vertical=True, vertical_model="thesis", vertical_config=None)
         elif variant.startswith("seed001_2to1"):
             drive = "speed_controller" if variant.endswith("_speed") else "held"
+            falls = "sheave" if variant.endswith("_sheave_falls") else "all"
             case = base.with_options(
-                vertical=True, vertical_model="seed001", vertical_config=str(VERTICAL_2TO1), vertical_drive=drive
+                vertical=True, vertical_model="seed001", vertical_config=str(VERTICAL_2TO1), vertical_drive=drive,
+                lateral_falls=falls,
             )
         else:
             case = base.with_options(vertical=True, vertical_model="seed001", vertical_config=str(vcfg))

@@ -67,6 +67,9 @@ class FrequencyAnalyser:
         self.shaft = case_shaft(case, vertical)
         self.coupled = RopeCarModel(case_params(case, True, vertical))
         self.free = RopeCarModel(case_params(case, False, vertical))
+        # the sections the frequencies are given for: the contract's four (the other falls of an n:1
+        # sling have their sheave fall's length and tension, so its frequencies to O(m w²/T))
+        self.section_names = self.free.params.section_names[:4]
         self.n_modes = case.scenario.model.n_modes
 
     def _frame(self, height_m: float, speed_m_s: float) -> InputFrame:
@@ -207,7 +210,7 @@ def resonance_map(
     if sway_hz is None:
         sw = case.scenario.sway
         sway_hz = (sw.in_plane.freq_hz, sw.out_of_plane.freq_hz)
-    names = an.free.params.section_names
+    names = an.section_names
     crossings: list[Crossing] = []
     for p, plane in enumerate(PLANES):
         fs = sway_hz[p]

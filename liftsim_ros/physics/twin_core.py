@@ -459,7 +459,7 @@ def plan_crossings(
         freqs.append(cache[key])
     f = np.array(freqs)  # (n_t, 2, 4, N)
     out = []
-    names = analyser.free.params.section_names
+    names = analyser.section_names
     for p, plane in enumerate(PLANES):
         fs = sway_hz[p]
         for i, name in enumerate(names):
