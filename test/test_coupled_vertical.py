@@ -571,16 +571,11 @@ def test_trip_matches_the_standalone_seed001_model(seed2):
     res = simulate(model, inputs, trip.t_end_s + 3.0, out_dt_s=0.002, dt_s=0.002, method="midpoint")
     names, vb = model.params.vertical_names, model.vert_base
 
-    geo, n = case.installation.geometry, seed2.roping.ratio
-    vp = harmonised_vertical(seed2, case)
-    h = geo.travel_m
-    s0c = n * (geo.sheave_height_m - geo.diverter_drop_m - h - geo.cw_offset_m)
-    vp = dataclasses.replace(
-        vp,
-        installation=dataclasses.replace(
-            vp.installation, travel_m=h, s0_car_m=n * (geo.sheave_height_m - h), s0_cw_m=s0c
-        ),
-    )
+    n = seed2.roping.ratio
+    vp = harmonised_vertical(seed2, case)  # the case's masses, ropes and shaft (sling lengths n L)
+    for y in (20.0, 60.0):
+        lengths = inputs.shaft.lengths_m(y)
+        assert vn.sling_lengths_m(vp, y) == pytest.approx((n * lengths[0], n * lengths[3]), rel=1e-12)
     r_m, rigid = vp.installation.sheave_radius_m, vn.rigid_travel_mode(vp)
 
     def feedforward_nm(t: float) -> float:

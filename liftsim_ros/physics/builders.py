@@ -82,10 +82,12 @@ class LiftInputs:
         """Per-rope tensions of every section at ``t_s``, with the rigid-body inertia of the profile
         (``inertial``; default: unless ``static_tension``)."""
         ht, _, a, _ = self.motion.sample(t_s)
-        inertial = not self.static_tension if inertial is None else inertial
-        lengths = self.shaft.lengths_m(ht)[:4]
+        return self._tensions(ht, a, not self.static_tension if inertial is None else inertial)
+
+    def _tensions(self, ht_m: float, a_m_s2: float, inertial: bool) -> SectionTensions:
+        lengths = self.shaft.lengths_m(ht_m)[:4]
         ten = quasi_static_tensions(
-            self.case.installation, lengths, a if inertial else 0.0, roping_ratio=self.shaft.roping_ratio
+            self.case.installation, lengths, a_m_s2 if inertial else 0.0, roping_ratio=self.shaft.roping_ratio
         )
         side = self.shaft.side_index
         return SectionTensions(ten.top_n[side], ten.bottom_n[side])
@@ -94,7 +96,7 @@ class LiftInputs:
         inst = self.case.installation
         ht, v, a, j = self.motion.sample(t_s)
         mo = self.shaft.motion(ht, v, a)
-        ten = self.tensions(t_s)
+        ten = self._tensions(ht, a, not self.static_tension)
         sway = np.asarray(self.sway.sample(t_s), dtype=float)
         z = np.stack([mo.z_top_m, mo.z_top_m - mo.length_m], axis=1)
         zd = np.stack([mo.z_top_rate_m_s, mo.z_top_rate_m_s - mo.length_rate_m_s], axis=1)

@@ -78,13 +78,18 @@ Modelling choices (stated, not hidden):
   counterweight is ``counterweight_kg``; ``car_kg`` (with load) is split into
   passengers (seed 001's n_P m_1p), frame and car body in seed 001's
   m_FR : m_CA ratio. The suspension ropes (count, EA, mass per length) are the
-  case's, and so are the sling lengths: n L_1(t), n L_4(t) from the case's
-  shaft (seed 001's s0f, s0c and travel are not used).
+  case's, and so are the sling lengths n L_1(t), n L_4(t): seed 001's travel,
+  s0f and s0c are replaced by the case shaft's (travel h, s0f = n (h0 − h),
+  s0c = n (h0 − b2 − h − c0)).
 - n:1: the lateral sections 1 and 4 are the falls over the traction sheave
-  (rope speed n v, :class:`~liftsim_ros.physics.geometry.ShaftGeometry`); the
-  other n − 1 falls per side stretch with the sling and carry half of its
-  rope mass to the pulleys, but their lateral motion is not modelled (they
-  add no slope stretching). The compensating ropes hang 1:1.
+  (rope speed n v, :class:`~liftsim_ros.physics.geometry.ShaftGeometry`). With a
+  shaft built with ``falls=True`` (``scenario.model.lateral_falls: all``, the
+  default) the other n − 1 falls per side are lateral sections too, in one
+  ``strain_group`` with their sheave fall: they add their slope stretching to
+  the sling's elongation and feel its tension; the sling's vertical elements
+  (elongation, length n L, lumped mass, series springs, dashpot) stay on the
+  sheave fall. Without, they stretch with the sling but do not swing. The
+  compensating ropes hang 1:1.
 - End terminals (one per rope per sling, seed 001's k_end) and the diverter
   pulleys (axle stiffness with wrap angle) are springs in series with the
   sling's ropes without mass between them, so they enter the sling's axial
@@ -158,6 +163,13 @@ def harmonised_vertical(vertical: vn.VerticalParams, case: LiftCase) -> vn.Verti
     masses = dataclasses.replace(
         ms, frame_kg=body * share, car_kg=body * (1.0 - share), counterweight_kg=inst.counterweight_kg
     )
+    geo, n = inst.geometry, r.ratio
+    installation = dataclasses.replace(
+        vertical.installation,
+        travel_m=geo.travel_m,
+        s0_car_m=n * (geo.sheave_height_m - geo.travel_m),
+        s0_cw_m=n * (geo.sheave_height_m - geo.diverter_drop_m - geo.travel_m - geo.cw_offset_m),
+    )
     susp = inst.suspension
     roping = dataclasses.replace(
         r,
@@ -165,7 +177,7 @@ def harmonised_vertical(vertical: vn.VerticalParams, case: LiftCase) -> vn.Verti
         rope_ea_n=susp.axial_stiffness_one_rope_n,
         rope_mass_per_length_kg_m=susp.mass_per_length_kg_m,
     )
-    return dataclasses.replace(vertical, roping=roping, masses=masses, compensation=None)
+    return dataclasses.replace(vertical, roping=roping, masses=masses, installation=installation, compensation=None)
 
 
 def vertical_names(vertical: vn.VerticalParams) -> tuple[str, ...]:

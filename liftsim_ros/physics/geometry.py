@@ -44,6 +44,14 @@ from liftsim_ros.physics.config import LiftGeometry
 
 SECTION_NAMES: tuple[str, ...] = ("susp_car", "comp_car", "comp_cw", "susp_cw")
 
+SECTION_TITLES: dict[str, str] = {
+    "susp_car": "suspension rope, car side",
+    "comp_car": "compensating rope, car side",
+    "comp_cw": "compensating rope, counterweight side",
+    "susp_cw": "suspension rope, counterweight side",
+    "rig": "rig rope",
+}
+
 
 def fall_names(roping_ratio: int) -> tuple[str, ...]:
     """Names of the extra falls of an n:1 sling, car side then counterweight side, counted from the
@@ -64,13 +72,6 @@ def fall_speed_factors(roping_ratio: int) -> list[float]:
             s += 2.0
         up = not up
     return speeds[::-1]
-SECTION_TITLES: dict[str, str] = {
-    "susp_car": "suspension rope, car side",
-    "comp_car": "compensating rope, car side",
-    "comp_cw": "compensating rope, counterweight side",
-    "susp_cw": "suspension rope, counterweight side",
-    "rig": "rig rope",
-}
 
 
 @dataclass(frozen=True)
@@ -127,17 +128,8 @@ class ShaftGeometry:
             self._w_sign = np.concatenate([self._w_sign, speeds, -speeds])  # ... with its own rope speed
             self.section_names = SECTION_NAMES + fall_names(roping_ratio)
         # the first-four section each section belongs to (an extra fall: its side's sheave fall)
-        self.side_index = np.array([self.side_of(i) for i in range(len(self.section_names))], dtype=np.int64)
-
-    @property
-    def n_sections(self) -> int:
-        return len(self.section_names)
-
-    def side_of(self, section: int) -> int:
-        """The first-four section a section belongs to (an extra fall: its side's sheave fall)."""
-        if section < 4:
-            return section
-        return 0 if section - 4 < self.roping_ratio - 1 else 3
+        extra = len(self.section_names) - 4
+        self.side_index = np.array([0, 1, 2, 3] + [0] * (extra // 2) + [3] * (extra // 2), dtype=np.int64)
 
     def check_car_height(self, ht_m: float, field: str = "car_height_m") -> None:
         travel = self.geo.travel_m

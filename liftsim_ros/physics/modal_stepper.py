@@ -54,6 +54,34 @@ def _generalized_eigh(K: Array, M: Array) -> tuple[Array, Array]:
     return lam, Li.T @ u
 
 
+def _propagators(om2: Array, d: Array, tau: Array) -> tuple[Array, Array]:
+    """e^{−dτ} cos(ω_d τ) and e^{−dτ} sin(ω_d τ)/ω_d of η̈ + 2 d η̇ + ω² η = 0, for any damping.
+
+    With y = ec y0 + es (ẏ0 + d y0): underdamped (d < ω) the trigonometric pair,
+    overdamped (d > ω, a stiff speed loop or dashpot) the hyperbolic one written
+    with decaying exponentials only, critically damped (to 1e-8) e^{−dτ}, τ e^{−dτ}.
+    Every mode, however damped, is then integrated exactly at any step.
+    """
+    disc = om2 - d * d
+    ec = np.empty((tau.shape[0], om2.size))
+    es = np.empty_like(ec)
+    scale = 1e-8 * om2
+    under, over = disc > scale, disc < -scale
+    crit = ~(under | over)
+    if np.any(under):
+        w, dd = np.sqrt(disc[under]), d[under]
+        ex = np.exp(-dd * tau)
+        ec[:, under], es[:, under] = ex * np.cos(w * tau), ex * np.sin(w * tau) / w
+    if np.any(over):
+        w, dd = np.sqrt(-disc[over]), d[over]
+        slow, fast = np.exp((w - dd) * tau), np.exp(-(w + dd) * tau)
+        ec[:, over], es[:, over] = 0.5 * (slow + fast), 0.5 * (slow - fast) / w
+    if np.any(crit):
+        ex = np.exp(-d[crit] * tau)
+        ec[:, crit], es[:, crit] = ex, tau * ex
+    return ec, es
+
+
 class ModalStepper(StepperBase):
     """Same interface as :class:`~liftsim_ros.physics.stepper.MidpointStepper` (``advance_to``, ``q``, ``v``)."""
 
@@ -129,15 +157,11 @@ class ModalStepper(StepperBase):
                 "a rope went slack or the step is too large"
             )
         om2 = lam
-        om = np.sqrt(om2)
-        d = 0.5 * (phi * (mm.C @ phi)).sum(axis=0)
-        d = np.clip(d, 0.0, 0.95 * om)
-        wd = np.sqrt(om2 - d * d)
+        d = np.maximum(0.5 * (phi * (mm.C @ phi)).sum(axis=0), 0.0)
         phit_m = phi.T @ Mbar  # η = Φᵀ M̄ q  (Φᵀ M̄ Φ = I)
         # exact homogeneous propagators at τ = h/2 and h, shape (2, n)
         tau = np.array([0.5 * h, h])[:, None]
-        ex = np.exp(-d[None, :] * tau)
-        ec, es = ex * np.cos(wd[None, :] * tau), ex * np.sin(wd[None, :] * tau) / wd[None, :]
+        ec, es = _propagators(om2, d, tau)
         eta0, deta0 = phit_m @ q0, phit_m @ v0
         dM = (Mbar - mm.M, Mbar - m1.M)
         twod = 2.0 * d
@@ -255,8 +279,11 @@ class ModalStepper(StepperBase):
         h = self.dt_s if h is None else h
         target = self._t + h
         try:
-            while self._t < target - 1e-12:
-                sub = min(self._h, target - self._t)
+            while self._t < target - 1e-9:  # (summed sub-steps drift by ~1e-12 s)
+                left = target - self._t
+                sub = min(self._h, left)
+                if left - sub < 0.1 * sub:  # never leave a sliver: its quadratic fit of g is all round-off
+                    sub = left
                 while True:
                     ok = self._try_step(sub)
                     if ok and self._err <= 1.0:

@@ -70,6 +70,15 @@ k_i (δ_u + S_i) with S_i = ½ ∫ (V_z² + W_z²) dz of the section's own fall:
 the strain reported is that tension over n EA. A 1:1 rigid-ended section
 has k_i = n EA / L_i and is unchanged.
 
+Strain groups (``strain_group``): sections that are falls of one sling share
+its tension k δ, δ = the lead section's elongation + Σ S_i over the group, so
+the potential is Σ_groups k δ²/2 and the Jacobian is built on ∇δ of the group.
+
+Reference state (``vertical_rigid_mode`` r): the vertical DOFs may be measured
+from the static state carried rigidly along the profile; then −(M r) a_car(t)
+loads them, the drive's ideal feed-forward balances the rigid travel on one
+DOF, and the inputs give static tensions (the inertial part is n EA e).
+
 Damping (modelling choices): rope lateral damping is modal on the sine modes,
 2 ζ ω_n (m L / 2) with ω_n the instantaneous taut-string frequency of mode n
 at the section's mean tension; vertical damping is modal (ratio ζ_long on

@@ -44,8 +44,7 @@ def check_tension(model: RopeCarModel, fr: InputFrame, q: Array, bnd0: Array) ->
     """
     if not model.params.nonlinear:
         return float(np.min(np.minimum(fr.tension_top_n, fr.tension_bot_n))), []
-    e, _ = model.strains(fr, np.concatenate([q, bnd0]))
-    dyn = model.params.ea_one_rope_n * e
+    dyn = model.dynamic_tension_per_rope_n(fr, np.concatenate([q, bnd0]))
     total = np.minimum(fr.tension_top_n, fr.tension_bot_n) + dyn
     k = int(np.argmin(total))
     slack = [model.params.section_names[i] for i in np.nonzero(total <= 0.0)[0]]
