@@ -4,8 +4,9 @@
 # values (no source gives this installation): 6 x 10 mm suspension ropes,
 # 1500 kg car with load, 2.5 m/s drive, first building mode 0.46 Hz.
 # Sections susp_car / susp_cw are the falls over the traction sheave (rope
-# speed 2 v); the hitch-side falls stretch with the slings but their lateral
-# motion is not modelled. SI units; every key carries its unit.
+# speed 2 v); the dead-end falls (rope at rest) are sections susp_car_fall2 /
+# susp_cw_fall2 sharing their sling's tension (lateral_falls: all); the twin
+# publishes the first four. SI units; every key carries its unit.
 kind: lift
 installation:
   name: midrise-2to1
@@ -56,6 +57,7 @@ scenario:
     vertical_config: vertical_2to1.yaml   # roping 2:1, pulleys, terminals, mounts, passengers
     vertical_drive: speed_controller      # PI speed loop on the sheave, tuned to 1.5 Hz
     speed_controller_bandwidth_hz: 1.5
+    lateral_falls: all                    # every fall of each 2:1 sling swings (sheave: only the sheave falls)
   sway:
     kind: harmonic
     in_plane: {amplitude_m: 0.15, freq_hz: 0.46}
