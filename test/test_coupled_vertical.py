@@ -105,7 +105,7 @@ def test_brake_on_stiff_blocks_reduce_to_the_thesis_three_masses(case, seed):
 
 
 def _reference(
-    case: LiftCase, seed: vn.VerticalParams, ht: float, brake: bool
+    case: LiftCase, seed: vn.VerticalParams, ht: float, brake: bool, safety_gear: bool = False
 ) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, np.ndarray]:
     """Independent assembly: seed 001's ``assemble`` (slings with their terminals and pulleys in
     series, masses, pulley inertias, mounts, passengers, brake, lumped sling mass and its element
@@ -123,7 +123,7 @@ def _reference(
             vp.installation, travel_m=h, s0_car_m=n * (lengths[0] - h), s0_cw_m=n * lengths[3]
         ),
     )
-    sys = vn.assemble(vp, 0.0, brake_engaged=brake)
+    sys = vn.assemble(vp, 0.0, brake_engaged=brake, emergency_engaged=safety_gear)
     l_f, l_c = vn.sling_lengths_m(vp, 0.0)
     assert (l_f, l_c) == pytest.approx((n * lengths[0], n * lengths[3]), rel=1e-12)
     n_dof = len(sys.dof_names)
@@ -299,7 +299,9 @@ def test_config_switch(tmp_path, case):
     model, _ = build_lift(c, Stationary(10.0), HarmonicSway(0.0, 0.3, 0.0, 0.25), CubicModeShape(), False)
     assert model.params.vertical_names[:3] == ("y_fr_m", "y_cs_m", "y_cw_m")
     assert model.n_vert == 7
-    for key, value in (("vertical_drive", "speed_controller"), ("speed_controller_bandwidth_hz", 2.0)):
+    for key, value in (
+        ("vertical_drive", "speed_controller"), ("speed_controller_bandwidth_hz", 2.0), ("vertical_safety_gear", True)
+    ):
         thesis = yaml.safe_load(doc)
         thesis["scenario"]["model"][key] = value
         with pytest.raises(ConfigError, match=f"{key}.*needs vertical_model: seed001"):
@@ -313,16 +315,20 @@ def test_config_switch(tmp_path, case):
 # ---------------------------------------------------------------------------- n:1 roping, terminals, pulleys
 
 
-@pytest.mark.parametrize(("ht", "brake"), [(0.0, True), (84.0, True), (236.0, True), (84.0, False)])
-def test_nroping_matrices_and_frequencies_equal_seed001(case, seed2, ht, brake):
+@pytest.mark.parametrize(
+    ("ht", "brake", "gear"), [(0.0, True, False), (84.0, True, False), (236.0, True, False), (84.0, False, False),
+                              (0.0, False, True)]
+)  # fmt: skip
+def test_nroping_matrices_and_frequencies_equal_seed001(case, seed2, ht, brake, gear):
     """2:1 with a car and a counterweight pulley (stiffness from the axle, wrap π, inertia in
     M(1,1)) and finite end terminals: the coupled vertical block equals seed 001's assembly
-    element by element, so do its natural frequencies."""
-    params = lift_params_nroping(case, seed2, False, sheave="held" if brake else "free")
+    element by element, so do its natural frequencies; also with the car parked on its buffer /
+    safety gear (``gear``, the k_EM, c_EM element on the frame)."""
+    params = lift_params_nroping(case, seed2, False, sheave="held" if brake else "free", safety_gear=gear)
     model = RopeCarModel(params)
     mats, _ = model.matrices(_inputs(case, ht, roping=2).frame(0.0))
     vb = model.vert_base
-    names, M, C, K = _reference(case, seed2, ht, brake)
+    names, M, C, K = _reference(case, seed2, ht, brake, gear)
     perm = [names.index(nm) for nm in params.vertical_names]
     sub = np.ix_(perm, perm)
     for got, ref in ((mats.M, M), (mats.C, C), (mats.K, K)):
@@ -330,7 +336,8 @@ def test_nroping_matrices_and_frequencies_equal_seed001(case, seed2, ht, brake):
     f = _vertical_hz(model, _inputs(case, ht, roping=2))
     w2 = sla.eigh(K, M, eigvals_only=True)
     ref_hz = np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * math.pi)
-    print(f"2:1 ht = {ht} m, brake {brake}: coupled {np.round(f[:5], 4)} Hz; seed 001 {np.round(ref_hz[:5], 4)}")
+    print(f"2:1 ht = {ht} m, brake {brake}, safety gear {gear}: coupled {np.round(f[:5], 4)} Hz; "
+          f"seed 001 {np.round(ref_hz[:5], 4)}")
     np.testing.assert_allclose(f, ref_hz, rtol=1e-6, atol=1e-6)
 
 

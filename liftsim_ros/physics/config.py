@@ -265,6 +265,8 @@ class ModelOptions:
     (n:1 roping only): 'all' (default) models every fall of each sling as a
     lateral section sharing the sling's tension; 'sheave' only the falls over
     the traction sheave (the others stretch with the sling but do not swing).
+    ``vertical_safety_gear``: engage seed 001's buffer / safety-gear element
+    on the car frame (a parked car; default false).
     """
 
     n_modes: int = 4
@@ -276,6 +278,7 @@ class ModelOptions:
     vertical_config: str | None = None
     vertical_drive: str = "held"
     lateral_falls: str = "all"
+    vertical_safety_gear: bool = False
     speed_controller_bandwidth_hz: float = 1.5
     speed_controller_kp_nm_s_per_m: float | None = None
     speed_controller_ki_nm_per_m: float | None = None
@@ -392,6 +395,7 @@ def _model(sec: _Section) -> ModelOptions:
         vertical_config=_vertical_config(sec),
         vertical_drive=sec.choice("vertical_drive", ("held", "free", "speed_controller"), "held"),
         lateral_falls=sec.choice("lateral_falls", ("all", "sheave"), "all"),
+        vertical_safety_gear=sec.flag("vertical_safety_gear", False),
         speed_controller_bandwidth_hz=sec.num("speed_controller_bandwidth_hz", 1.5, gt=0.0, le=50.0),
         speed_controller_kp_nm_s_per_m=(
             sec.num("speed_controller_kp_nm_s_per_m", ge=0.0) if sec.has("speed_controller_kp_nm_s_per_m") else None
@@ -403,7 +407,7 @@ def _model(sec: _Section) -> ModelOptions:
     if opts.vertical_model == "seed001" and opts.vertical_config is None:
         raise ConfigError(sec._name("vertical_config"), None, "is required when vertical_model is seed001", sec.source)
     seed_only = ("vertical_drive", "speed_controller_bandwidth_hz", "speed_controller_kp_nm_s_per_m",
-                 "speed_controller_ki_nm_per_m")
+                 "speed_controller_ki_nm_per_m", "vertical_safety_gear")
     for key in seed_only:
         if opts.vertical_model != "seed001" and sec.has(key):
             raise ConfigError(sec._name(key), sec.raw(key, None), "needs vertical_model: seed001", sec.source)

@@ -186,7 +186,7 @@ def vertical_names(vertical: vn.VerticalParams) -> tuple[str, ...]:
 
 
 def non_rope_matrices(
-    vertical: vn.VerticalParams, names: tuple[str, ...], brake: bool
+    vertical: vn.VerticalParams, names: tuple[str, ...], brake: bool, safety_gear: bool = False
 ) -> tuple[Array, Array, Array]:
     """Seed 001's M, C, K without the rope slings (and their masses), on ``names`` order.
 
@@ -197,7 +197,7 @@ def non_rope_matrices(
     bare = dataclasses.replace(
         vertical, roping=dataclasses.replace(vertical.roping, rope_mass_per_length_kg_m=0.0, rope_damping_ratio=0.0)
     )
-    sys = vn.assemble(bare, 0.0, brake_engaged=brake)
+    sys = vn.assemble(bare, 0.0, brake_engaged=brake, emergency_engaged=safety_gear)
     seed_names = sys.dof_names
     n = vertical.roping.ratio
     k = np.array(sys.stiffness_n_m)
@@ -249,6 +249,7 @@ def lift_params_nroping(
     damping: Literal["elements", "modal"] = "elements",
     gains: tuple[float, float] | None = None,
     shaft: ShaftGeometry | None = None,
+    safety_gear: bool | None = None,
 ) -> ModelParams:
     """Model constants of the 1:1 or n:1 lift with seed 001's vertical structure (module notes).
 
@@ -258,7 +259,10 @@ def lift_params_nroping(
     ``damping="modal"`` replaces every vertical damper by the thesis's modal
     damping, ratio ``vertical_damping_ratio`` on every mode of the coupled
     vertical mass–spring system (cheaper to integrate: proportional damping).
-    ``shaft``: the lateral sections (default the four, the sheave falls); one
+    ``safety_gear``: seed 001's buffer / safety-gear element k_EM, c_EM between the
+    car frame and its position on the profile (default the case's
+    ``vertical_safety_gear``; meant for a parked car: it holds the frame where
+    the profile has it). ``shaft``: the lateral sections (default the four, the sheave falls); one
     built with ``falls=True`` adds the other falls of each sling, which share
     its tension (``strain_group``) and carry no vertical coefficients of their
     own (the sling's elongation, length n L, mass and series elements stay
@@ -276,7 +280,8 @@ def lift_params_nroping(
     base = lift_params(case, guides_on, shaft)
     names = vertical_names(vp)
     n_vert, n_sec = len(names), base.n_sections
-    m, c, k = non_rope_matrices(vp, names, brake=sheave == "held")
+    safety_gear = opts.vertical_safety_gear if safety_gear is None else safety_gear
+    m, c, k = non_rope_matrices(vp, names, brake=sheave == "held", safety_gear=safety_gear)
     inst = case.installation
     d = {nm: i for i, nm in enumerate(names)}
     n = vp.roping.ratio
