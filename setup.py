@@ -29,7 +29,7 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/config/fleet", glob("config/fleet/*")),
     ],
-    package_data={package_name: ["data/*.yaml"]},
+    package_data={package_name: ["data/*.yaml", "data/interfaces/share/*/msg/*"]},
     install_requires=["setuptools", "numpy", "scipy", "pyyaml", "matplotlib", "mcap", "zstandard"],
     zip_safe=True,
     maintainer="liftsim_ros developers",

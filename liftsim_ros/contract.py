@@ -51,6 +51,11 @@ class Topic:
 SECTIONS = ("susp_car", "comp_car", "comp_cw", "susp_cw")
 PLANES = ("in_plane", "out_of_plane")
 
+#: frame ids (a topic whose frame is "-" carries an empty frame_id)
+FRAME_HOISTWAY = "hoistway"
+FRAME_BUILDING = "building"
+FRAME_CAR = "car"
+
 TOPICS: tuple[Topic, ...] = (
     Topic(
         "/clock",
@@ -251,11 +256,44 @@ TOPICS: tuple[Topic, ...] = (
 )
 
 
+#: Transforms (frames documented in :mod:`liftsim_ros.tf`). ``tf2_msgs`` has no wheel for this
+#: ROS install, so they are not on DDS: the batch runner and the recorder write them into every
+#: bag (from ``/drive/state`` and ``/building/sway/state``) and the Foxglove view serves them.
+TF_TOPICS: tuple[Topic, ...] = (
+    Topic(
+        "/tf",
+        "tf2_msgs/msg/TFMessage",
+        "with /drive/state (100 Hz)",
+        "m",
+        "building, hoistway",
+        QoS(depth=100),
+        "batch runner / recorder / foxglove view",
+        "hoistway->car, hoistway->counterweight (drive), building->machine_room (sway)",
+    ),
+    Topic(
+        "/tf_static",
+        "tf2_msgs/msg/TFMessage",
+        "once, latched",
+        "m",
+        "building",
+        QoS(depth=1, durability="transient_local"),
+        "batch runner / recorder / foxglove view",
+        "building->hoistway, machine_room->building_accel, car->car_imu",
+    ),
+)
+
+
 def topic(name: str) -> Topic:
-    for t in TOPICS:
+    for t in TOPICS + TF_TOPICS:
         if t.name == name:
             return t
     raise KeyError(f"topic {name!r} is not in the contract")
+
+
+def frame_of(topic_name: str) -> str:
+    """The frame_id the contract gives a topic ("" where the contract says "-")."""
+    f = topic(topic_name).frame
+    return "" if f == "-" else f
 
 
 def markdown_table() -> str:

@@ -17,7 +17,7 @@ from liftsim_ros import contract
 from liftsim_ros.batch import bagio
 from liftsim_ros.cli import main
 from liftsim_ros.io import BagReader, cdr
-from liftsim_ros.nodes import messages as m
+from liftsim_ros.io import messages as m
 
 CONFIG = Path(__file__).resolve().parent.parent / "config"
 DURATION = "10"

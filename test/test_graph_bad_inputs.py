@@ -18,7 +18,7 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
 
 from liftsim_ros.errors import NonFiniteStateError
-from liftsim_ros.nodes import messages as m
+from liftsim_ros.io import messages as m
 from liftsim_ros.nodes import ros_env
 from liftsim_ros.nodes.graph import LockstepClock
 

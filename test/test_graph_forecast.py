@@ -21,7 +21,7 @@ import pytest
 from ros_fixtures import core_topics, running_graph
 from std_msgs.msg import Float64
 
-from liftsim_ros.nodes import messages as m
+from liftsim_ros.io import messages as m
 from liftsim_ros.nodes import ros_env
 from liftsim_ros.nodes.graph import LockstepClock
 

@@ -14,7 +14,7 @@ from ros_fixtures import core_topics, running_graph
 from visualization_msgs.msg import Marker
 
 from liftsim_ros import contract
-from liftsim_ros.nodes import messages as m
+from liftsim_ros.io import messages as m
 from liftsim_ros.nodes import ros_env
 from liftsim_ros.nodes.graph import LockstepClock
 

@@ -29,7 +29,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from liftsim_ros.contract import PLANES, SECTIONS
-from liftsim_ros.nodes import messages as m
+from liftsim_ros.io import messages as m
 from liftsim_ros.nodes.ros_env import topic_qos
 
 WAIT_S = 8.0

@@ -35,8 +35,8 @@ from ros_fixtures import Probe, domain_id
 from liftsim_ros.bridge.accel import ImuSample, accel_to_json
 from liftsim_ros.bridge.loopback import free_tcp_port, tcp_endpoint, wait_until
 from liftsim_ros.errors import ConfigError
+from liftsim_ros.io import messages as m
 from liftsim_ros.monitors.sway_estimate import AccelToDisplacement
-from liftsim_ros.nodes import messages as m
 from liftsim_ros.nodes import ros_env
 from liftsim_ros.nodes import zenoh_bridge as zb
 from liftsim_ros.nodes.graph import Graph, make_node

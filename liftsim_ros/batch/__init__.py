@@ -10,5 +10,5 @@
 - :mod:`~liftsim_ros.batch.progress`: a progress bar on stderr.
 
 Nothing here imports rclpy's executor; the message packages are imported (through
-:mod:`liftsim_ros.nodes.messages`) by the runner and the bag helpers.
+:mod:`liftsim_ros.io.messages`) by the runner and the bag helpers.
 """

@@ -26,7 +26,7 @@ import numpy as np
 from liftsim_ros import contract
 from liftsim_ros.errors import BagError
 from liftsim_ros.io import BagMessage, BagReader, BagWriter, QosProfile, TopicInfo, WriterOptions, cdr
-from liftsim_ros.nodes import messages as m
+from liftsim_ros.io import messages as m
 
 #: topics that are the twin's inputs (and the clock): copied unchanged by ``resim``
 INPUT_TOPICS = (

@@ -34,7 +34,7 @@ from liftsim_ros.batch import bagio
 from liftsim_ros.contract import PLANES, SECTIONS
 from liftsim_ros.errors import BagError, ConfigError
 from liftsim_ros.io import BagReader
-from liftsim_ros.nodes import messages as m
+from liftsim_ros.io import messages as m
 
 TITLES = {
     "susp_car": "suspension, car side",

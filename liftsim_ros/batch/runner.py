@@ -5,7 +5,7 @@ The live graph is ``building_sway`` (sway at 50 Hz, estimate at 1 Hz), ``drive_p
 state and car IMU at 100 Hz; envelope, frequencies and markers at 10 Hz; the forecast on
 each plan), each with a 1 Hz ``/diagnostics`` status, on a ``/clock`` at 100 Hz. Here the
 same components run in one loop on integer-nanosecond sim time and every message is built
-by :mod:`liftsim_ros.nodes.messages`, the layer the nodes use, and handed to an ``emit``
+by :mod:`liftsim_ros.io.messages`, the layer the nodes use, and handed to an ``emit``
 callback ``emit(topic, t_ns, msg)`` (the bag writer, a test probe).
 
 - :class:`TwinOutputs` is the twin node without a middleware: a :class:`TwinCore`
@@ -36,8 +36,8 @@ import numpy as np
 
 from liftsim_ros.contract import PLANES, SECTIONS
 from liftsim_ros.errors import ConfigError, NonFiniteStateError, SimulationError
+from liftsim_ros.io import messages as m
 from liftsim_ros.monitors.sway_estimate import SwayEstimator
-from liftsim_ros.nodes import messages as m
 from liftsim_ros.physics.config import LiftCase
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip, Stationary, TripSequence
 from liftsim_ros.physics.sway import HarmonicSway, SampledSway, StochasticSway, SwaySource

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from liftsim_ros.errors import ConfigError, SolverFailedError
-from liftsim_ros.nodes import messages as m
+from liftsim_ros.io import messages as m
 from liftsim_ros.physics import vertical_nroping as vn
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
 from liftsim_ros.physics.ride_quality import RideQuality, format_table, ride_quality

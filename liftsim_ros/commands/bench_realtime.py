@@ -76,7 +76,7 @@ def run_realtime_bench(
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from liftsim_ros.nodes import messages as m
+    from liftsim_ros.io import messages as m
     from liftsim_ros.nodes import ros_env
     from liftsim_ros.nodes.graph import CORE_NODES, Graph
 
@@ -121,10 +121,12 @@ def run_realtime_bench(
                 with lock:
                     diags.append(now)
 
-        probe.create_subscription(JointState, "/building/sway/state", on_sway,
-                                  ros_env.topic_qos("/building/sway/state"))
-        probe.create_subscription(JointState, "/twin/rope/modal_state", on_modal,
-                                  ros_env.topic_qos("/twin/rope/modal_state"))
+        probe.create_subscription(
+            JointState, "/building/sway/state", on_sway, ros_env.topic_qos("/building/sway/state")
+        )
+        probe.create_subscription(
+            JointState, "/twin/rope/modal_state", on_modal, ros_env.topic_qos("/twin/rope/modal_state")
+        )
         if mons:
             from diagnostic_msgs.msg import DiagnosticArray
 

@@ -6,7 +6,19 @@
 - :mod:`~liftsim_ros.io.cdr`: rclpy message objects to and from CDR (imports rclpy).
 - :mod:`~liftsim_ros.io.schemas`, :mod:`~liftsim_ros.io.qos`, :mod:`~liftsim_ros.io.metadata`:
   what rosbag2 stores about each topic and the bag.
+- message codecs, one module per topic family (plain values <-> ROS messages, no rclpy
+  executor): :mod:`~liftsim_ros.io.ros_time`, :mod:`~liftsim_ros.io.named_vector`,
+  :mod:`~liftsim_ros.io.sway_msgs`, :mod:`~liftsim_ros.io.imu_msgs`, :mod:`~liftsim_ros.io.drive_msgs`,
+  :mod:`~liftsim_ros.io.twin_msgs`, :mod:`~liftsim_ros.io.diagnostics_msgs`;
+  :mod:`~liftsim_ros.io.messages` gathers them in one namespace.
+
+Importing the package sets ``AMENT_PREFIX_PATH`` if unset (the ROS message wheels need it).
 """
+
+import os
+import sys
+
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 from liftsim_ros.io.mcap_file import BagRecoveryWarning
 from liftsim_ros.io.metadata import BagMetadata, FileInformation, TopicMetadata

@@ -1,5 +1,15 @@
 """CDR serialisation of rclpy message objects, for the bag writer and reader.
 
+:func:`serialize` encodes a message exactly as a DDS subscription receives it (plain CDR,
+little endian, header ``00 01 00 00``, alignment relative to the end of the header, zero
+padding, no trailing bytes), walking the rosidl introspection data of the message class
+(``SLOT_TYPES``). It does not use rclpy's ``serialize_message``: that returns Fast-CDR's
+*size estimate* as the buffer length, 4 bytes too long per empty float64 sequence (with
+uninitialised padding), which strict readers such as rosbags reject ("CDR message size
+mismatch"). :func:`encode_into` appends a message at any offset of a buffer, so messages
+whose Python class is not installed (``tf2_msgs/msg/TFMessage``, see :mod:`liftsim_ros.tf`)
+can be composed from installed ones.
+
 This is the only module of :mod:`liftsim_ros.io` that imports rclpy (lazily, on first use),
 so the writer and reader stay usable without a ROS middleware. ``AMENT_PREFIX_PATH`` is
 defaulted to ``sys.prefix`` first, which is where the ROS wheels install their share files.
@@ -7,8 +17,10 @@ defaulted to ``sys.prefix`` first, which is where the ROS wheels install their s
 
 from __future__ import annotations
 
+import array
 import importlib
 import os
+import struct
 import sys
 from collections.abc import Iterable, Iterator
 from typing import Any
@@ -48,12 +60,100 @@ def type_name_of(message: Any) -> str:
     return f"{parts[0]}/{parts[1]}/{cls.__name__}"
 
 
-def serialize(message: Any) -> bytes:
-    """CDR bytes (with encapsulation header) of an rclpy message, as a subscription receives."""
-    _prepare_ros_environment()
-    from rclpy.serialization import serialize_message
+#: encapsulation header of plain CDR, little endian (what ROS 2 writes)
+CDR_LE_HEADER = b"\x00\x01\x00\x00"
+HEADER_BYTES = len(CDR_LE_HEADER)
+#: rosidl BasicType name → (struct code, size in bytes); alignment = size (at most 8)
+_BASIC: dict[str, tuple[str, int]] = {
+    "boolean": ("?", 1), "octet": ("B", 1), "char": ("B", 1), "uint8": ("B", 1), "int8": ("b", 1),
+    "int16": ("h", 2), "uint16": ("H", 2), "int32": ("i", 4), "uint32": ("I", 4),
+    "int64": ("q", 8), "uint64": ("Q", 8), "float": ("f", 4), "double": ("d", 8),
+}  # fmt: skip
 
-    return bytes(serialize_message(message))
+
+def _align(buf: bytearray, size: int) -> None:
+    pad = -(len(buf) - HEADER_BYTES) % min(size, 8)
+    if pad:
+        buf.extend(b"\x00" * pad)
+
+
+def _basic_bytes(value: Any) -> int:
+    if isinstance(value, bytes):  # rclpy's octet / char scalars
+        return value[0]
+    if isinstance(value, str):
+        return ord(value)
+    return value
+
+
+def _encode_string(buf: bytearray, value: str) -> None:
+    raw = value.encode("utf-8")
+    _align(buf, 4)
+    buf.extend(struct.pack("<I", len(raw) + 1))
+    buf.extend(raw)
+    buf.append(0)
+
+
+def _encode_basic_array(buf: bytearray, typename: str, values: Any) -> None:
+    code, size = _BASIC[typename]
+    n = len(values)
+    if n == 0:
+        return
+    _align(buf, size)
+    if code in "Bb" and isinstance(values, (bytes, bytearray)):
+        buf.extend(values)
+    elif isinstance(values, array.array) and values.itemsize == size and values.typecode.lower() != "u":
+        buf.extend(values.tobytes() if sys.byteorder == "little" else struct.pack(f"<{n}{code}", *values))
+    else:
+        buf.extend(struct.pack(f"<{n}{code}", *(_basic_bytes(v) for v in values)))
+
+
+def _encode_value(buf: bytearray, slot: Any, value: Any) -> None:
+    kind = type(slot).__name__
+    if kind == "BasicType":
+        code, size = _BASIC.get(slot.typename, ("", 0))
+        if not size:
+            raise BagError(f"CDR: basic type {slot.typename!r} is not supported")
+        _align(buf, size)
+        buf.extend(struct.pack("<" + code, _basic_bytes(value)))
+    elif kind in ("UnboundedString", "BoundedString"):
+        _encode_string(buf, value)
+    elif kind == "NamespacedType":
+        encode_into(buf, value)
+    elif kind in ("UnboundedSequence", "BoundedSequence", "Array"):
+        if kind != "Array":
+            _align(buf, 4)
+            buf.extend(struct.pack("<I", len(value)))
+        inner = slot.value_type
+        if type(inner).__name__ == "BasicType" and inner.typename in _BASIC:
+            _encode_basic_array(buf, inner.typename, value)
+        else:
+            for item in value:
+                _encode_value(buf, inner, item)
+    else:
+        raise BagError(f"CDR: field type {kind} is not supported")
+
+
+def encode_into(buf: bytearray, message: Any) -> None:
+    """Append the CDR encoding of an rclpy message to ``buf``, which starts with the 4-byte
+    encapsulation header (alignment counts from the end of the header)."""
+    cls = type(message)
+    try:
+        slots, types = cls.__slots__, cls.SLOT_TYPES
+    except AttributeError:
+        raise BagError(f"message = {cls.__name__}: not a generated ROS message class") from None
+    fields = [s for s in slots if s != "_check_fields"]
+    for name, slot in zip(fields, types, strict=True):
+        _encode_value(buf, slot, getattr(message, name))
+
+
+def serialize(message: Any) -> bytes:
+    """CDR bytes (with encapsulation header) of an rclpy message, byte for byte what a DDS
+    subscription receives: its exact serialized size, zero padding (see the module docstring)."""
+    buf = bytearray(CDR_LE_HEADER)
+    encode_into(buf, message)
+    if len(buf) == HEADER_BYTES:  # an empty structure: rosidl gives it one uint8 member
+        buf.append(0)
+    return bytes(buf)
 
 
 def deserialize(data: bytes, type_name: str) -> Any:

@@ -25,8 +25,8 @@ from dataclasses import dataclass
 from liftsim_ros.errors import ConfigError
 from liftsim_ros.io.qos import QosProfile
 from liftsim_ros.io.reader import BagMessage
+from liftsim_ros.timeunits import NS_PER_S
 
-_NS_PER_S = 1_000_000_000
 #: shortest loop period in bag time, so a bag whose messages share one stamp cannot spin
 MIN_LOOP_PERIOD_NS = 1_000_000
 
@@ -63,7 +63,7 @@ class PlaybackOptions:
 
     @property
     def start_offset_ns(self) -> int:
-        return round(self.start_offset_s * _NS_PER_S)
+        return round(self.start_offset_s * NS_PER_S)
 
 
 class PlaybackSchedule:
@@ -90,7 +90,7 @@ class PlaybackSchedule:
             raise ConfigError(
                 "start_offset_s",
                 options.start_offset_s,
-                f"must not exceed the bag's duration {(bag_end_ns - bag_start_ns) / _NS_PER_S:.3f} s",
+                f"must not exceed the bag's duration {(bag_end_ns - bag_start_ns) / NS_PER_S:.3f} s",
             )
         self._source = source
         self._topics = frozenset(options.topics) if options.topics else None

@@ -17,13 +17,13 @@ import yaml
 
 from liftsim_ros.errors import BagError, ConfigError
 from liftsim_ros.io import yaml_block
+from liftsim_ros.timeunits import NS_PER_S
 
 #: rmw's RMW_DURATION_INFINITE, {sec: 9223372036, nsec: 854775807}, in nanoseconds
 DURATION_INFINITE_NS = 2**63 - 1
 #: rmw's RMW_DURATION_UNSPECIFIED
 DURATION_UNSPECIFIED_NS = 0
 
-_NS_PER_S = 1_000_000_000
 
 #: legal string values per policy, index = rmw enum value (for metadata version ≤ 8)
 HISTORY = ("system_default", "keep_last", "keep_all", "unknown")
@@ -111,14 +111,14 @@ class QosProfile:
 
 
 def _duration_dict(ns: int) -> dict[str, int]:
-    return {"sec": ns // _NS_PER_S, "nsec": ns % _NS_PER_S}
+    return {"sec": ns // NS_PER_S, "nsec": ns % NS_PER_S}
 
 
 def _duration_ns(node: Mapping[str, Any]) -> int:
     sec, nsec = int(node["sec"]), int(node["nsec"])
     if (sec, nsec) in _FOXY_INFINITE:
         return DURATION_INFINITE_NS
-    return min(sec * _NS_PER_S + nsec, DURATION_INFINITE_NS)
+    return min(sec * NS_PER_S + nsec, DURATION_INFINITE_NS)
 
 
 def _policy(value: Any, allowed: tuple[str, ...]) -> str:

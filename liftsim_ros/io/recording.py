@@ -31,9 +31,8 @@ from typing import Any, NamedTuple, Protocol
 
 from liftsim_ros.errors import BagError, ConfigError
 from liftsim_ros.io.qos import QosProfile
+from liftsim_ros.levels import ERROR, OK, STALE, WARN
 
-#: diagnostic levels as plain ints (DiagnosticStatus OK, WARN, ERROR, STALE on the wire)
-OK, WARN, ERROR, STALE = 0, 1, 2, 3
 #: a write lag above this (ns) is reported as WARN: the writer is falling behind
 DEFAULT_LAG_WARN_NS = 500_000_000
 #: queued messages taken by the writer thread per batch

@@ -19,10 +19,10 @@ from liftsim_ros.io.cdr import message_class, serialize
 from liftsim_ros.io.metadata import BagMetadata
 from liftsim_ros.io.qos import QosProfile
 from liftsim_ros.io.writer import BagWriter, WriterOptions
+from liftsim_ros.timeunits import NS_PER_S
 
 #: 2026-01-01T00:00:00Z, ns since the Unix epoch
 SAMPLE_START_NS = 1_767_225_600_000_000_000
-_NS = 1_000_000_000
 _G = 9.80665
 
 #: topic -> (type, offered QoS, period in ns; 0 = once at the start)
@@ -42,14 +42,14 @@ SAMPLE_TOPICS: dict[str, tuple[str, QosProfile, int]] = {
 
 
 def _stamp(msg: Any, t_ns: int) -> None:
-    msg.sec, msg.nanosec = t_ns // _NS, t_ns % _NS
+    msg.sec, msg.nanosec = t_ns // NS_PER_S, t_ns % NS_PER_S
 
 
 def build_message(topic: str, t_ns: int) -> Any:
     """The sample message on ``topic`` at log time ``t_ns`` (ns since the epoch)."""
     type_name = SAMPLE_TOPICS[topic][0]
     msg = message_class(type_name)()
-    t_s = (t_ns - SAMPLE_START_NS) / _NS
+    t_s = (t_ns - SAMPLE_START_NS) / NS_PER_S
     sway = math.sin(2.0 * math.pi * 0.8 * t_s)
     if topic == "/clock":
         _stamp(msg.clock, t_ns)
@@ -115,7 +115,7 @@ def build_message(topic: str, t_ns: int) -> Any:
     return msg
 
 
-def sample_messages(duration_ns: int = 2 * _NS) -> Iterator[tuple[str, Any, int]]:
+def sample_messages(duration_ns: int = 2 * NS_PER_S) -> Iterator[tuple[str, Any, int]]:
     """``(topic, message, log_time_ns)`` for every sample message, in log-time order."""
     events: list[tuple[int, int, str]] = []
     for order, (topic, (_, _, period_ns)) in enumerate(SAMPLE_TOPICS.items()):
@@ -129,7 +129,7 @@ def sample_messages(duration_ns: int = 2 * _NS) -> Iterator[tuple[str, Any, int]
 
 
 def write_sample_bag(
-    path: str | Path, *, duration_ns: int = 2 * _NS, options: WriterOptions | None = None
+    path: str | Path, *, duration_ns: int = 2 * NS_PER_S, options: WriterOptions | None = None
 ) -> BagMetadata:
     """Write the sample bag to the new directory ``path``; returns its metadata."""
     opts = options if options is not None else WriterOptions(chunk_size_bytes=64 * 1024)

@@ -7,6 +7,10 @@ Dependencies are found with rosbag2's regular expression, so a field type withou
 (``Vector3``) is taken from the package of the file that names it. If no ``.msg`` exists the
 ``.idl`` files are used instead (encoding ``ros2idl``), as rosbag2 does.
 
+Interfaces the ROS wheels do not provide (``tf2_msgs/msg/TFMessage``) are vendored in
+``liftsim_ros/data/interfaces/share/<pkg>/msg/``, searched after every install prefix, so an
+installed ``tf2_msgs`` takes precedence.
+
 The type hash is REP-2016's ``RIHS01_`` sha256 over the type description that rosidl installs
 beside each interface (``share/<pkg>/msg/<Type>.json``), recomputed here from that
 description rather than trusted from the file.
@@ -76,12 +80,18 @@ def canonical_type_name(type_name: str) -> str:
     return f"{pkg}/{ns}/{name}"
 
 
+#: vendored interface files (``share/tf2_msgs/msg/TFMessage.msg`` and its type description)
+VENDORED_PREFIX = Path(__file__).resolve().parents[1] / "data" / "interfaces"
+
+
 def default_prefixes() -> tuple[Path, ...]:
-    """Install prefixes searched for ``share/<pkg>/...``: ``AMENT_PREFIX_PATH``, then sys.prefix."""
+    """Install prefixes searched for ``share/<pkg>/...``: ``AMENT_PREFIX_PATH``, then sys.prefix,
+    then the package's vendored interfaces (:data:`VENDORED_PREFIX`)."""
     raw = os.environ.get("AMENT_PREFIX_PATH", "")
     found = [Path(p) for p in raw.split(os.pathsep) if p]
-    if Path(sys.prefix) not in found:
-        found.append(Path(sys.prefix))
+    for extra in (Path(sys.prefix), VENDORED_PREFIX):
+        if extra not in found:
+            found.append(extra)
     return tuple(found)
 
 

@@ -26,21 +26,8 @@ import math
 from dataclasses import dataclass
 
 from liftsim_ros.errors import ConfigError
-
-OK = 0
-WARN = 1
-ERROR = 2
-LEVEL_NAMES = ("OK", "WARN", "ERROR")
-
-
-def level_name(level: int) -> str:
-    return LEVEL_NAMES[level]
-
-
-def _finite(field: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(field, value, "must be a finite number")
-    return float(value)
+from liftsim_ros.levels import ERROR, LEVEL_NAMES, OK, WARN, level_name
+from liftsim_ros.validate import finite as _finite
 
 
 @dataclass(frozen=True)

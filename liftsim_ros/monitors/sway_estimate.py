@@ -21,16 +21,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from liftsim_ros.errors import ConfigError
+from liftsim_ros.timeunits import NS_PER_S
+from liftsim_ros.validate import positive as _positive
 
 FloatArray = NDArray[np.float64]
-
-NS_PER_S = 1_000_000_000
-
-
-def _positive(name: str, value: float) -> float:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ConfigError(name, value, "must be a finite number > 0")
-    return float(value)
 
 
 # ---------------------------------------------------------------------------

@@ -35,8 +35,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from liftsim_ros.errors import ConfigError
+from liftsim_ros.io import messages as m
 from liftsim_ros.monitors.sway_estimate import AccelToDisplacement, SampleValidator, SwayEstimator
-from liftsim_ros.nodes import messages as m
 from liftsim_ros.nodes.ros_env import StatusReporter, Ticker, declare, load_case_parameter, now_ns, spin_node, topic_qos
 from liftsim_ros.physics.sway import HarmonicSway, StochasticSway
 

@@ -30,7 +30,7 @@ from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
 from liftsim_ros.errors import ConfigError
-from liftsim_ros.nodes import messages as m
+from liftsim_ros.io import messages as m
 from liftsim_ros.nodes.ros_env import StatusReporter, Ticker, declare, load_case_parameter, now_ns, spin_node, topic_qos
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip, Stationary, TripSequence
 

@@ -24,8 +24,8 @@ from sensor_msgs.msg import JointState
 
 from liftsim_ros.contract import SECTIONS
 from liftsim_ros.errors import ConfigError
+from liftsim_ros.io import messages as m
 from liftsim_ros.monitors import impact as im
-from liftsim_ros.nodes import messages as m
 from liftsim_ros.nodes.ros_env import declare, now_ns, spin_node, topic_qos
 
 NAME = "impact_monitor"

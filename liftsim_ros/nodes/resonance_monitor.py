@@ -27,8 +27,8 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from liftsim_ros.errors import ConfigError
+from liftsim_ros.io import messages as m
 from liftsim_ros.monitors import resonance as rz
-from liftsim_ros.nodes import messages as m
 from liftsim_ros.nodes.ros_env import declare, load_case_parameter, now_ns, spin_node, topic_qos
 from liftsim_ros.physics.modes import FrequencyAnalyser
 from liftsim_ros.physics.twin_core import PlanProfile, plan_crossings

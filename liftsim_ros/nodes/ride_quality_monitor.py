@@ -24,8 +24,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from liftsim_ros.io import messages as m
 from liftsim_ros.monitors.ride_quality_live import RideQualitySettings, TripResult, TripRideQuality
-from liftsim_ros.nodes import messages as m
 from liftsim_ros.nodes.ros_env import declare, now_ns, spin_node, topic_qos
 
 NAME = "ride_quality_monitor"

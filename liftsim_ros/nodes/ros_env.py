@@ -29,7 +29,7 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 from liftsim_ros import contract  # noqa: E402
-from liftsim_ros.nodes import messages as m  # noqa: E402
+from liftsim_ros.io import messages as m  # noqa: E402
 from liftsim_ros.physics.config import LiftCase, default_case_path, load_lift_case  # noqa: E402
 
 _RELIABILITY = {"reliable": ReliabilityPolicy.RELIABLE, "best_effort": ReliabilityPolicy.BEST_EFFORT}

@@ -28,9 +28,9 @@ from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
 from liftsim_ros.errors import ConfigError
+from liftsim_ros.io import messages as m
 from liftsim_ros.monitors import sway_operation as so
 from liftsim_ros.monitors.resonance import parse_sway_estimate
-from liftsim_ros.nodes import messages as m
 from liftsim_ros.nodes.ros_env import declare, load_case_parameter, now_ns, spin_node, topic_qos
 from liftsim_ros.physics.modes import floors_to_avoid, resonance_map
 

@@ -40,7 +40,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from liftsim_ros.errors import NonFiniteStateError, SimulationError
-from liftsim_ros.nodes import messages as m
+from liftsim_ros.io import messages as m
 from liftsim_ros.nodes.ros_env import (
     StatusReporter,
     Ticker,

@@ -56,7 +56,7 @@ from liftsim_ros.bridge import (
     topic_to_key,
 )
 from liftsim_ros.errors import ConfigError
-from liftsim_ros.nodes import messages as m
+from liftsim_ros.io import messages as m
 from liftsim_ros.nodes.ros_env import StatusReporter, declare, spin_node, topic_qos
 
 TWIN_TOPICS = ["/twin/rope/envelope", "/twin/rope/frequencies", "/twin/car/imu", "/twin/forecast", "/twin/risk",

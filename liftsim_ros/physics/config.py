@@ -21,6 +21,7 @@ from typing import Any
 import yaml
 
 from liftsim_ros.errors import ConfigError
+from liftsim_ros.physics.clearances import Clearances, parse_clearances
 
 #: unit suffix of a key -> accepted unit spellings in string values
 _UNITS: dict[str, tuple[str, ...]] = {
@@ -221,7 +222,7 @@ class LiftInstallation:
     guides: Guides
     building: Building
     floors_m: tuple[float, ...]
-    clearances: Any = None  # liftsim_ros.monitors.impact.Clearances, or None when not configured
+    clearances: Clearances | None = None  # None when not configured
 
 
 @dataclass(frozen=True)
@@ -514,8 +515,6 @@ def _lift_installation(sec: _Section) -> LiftInstallation:
             raise ConfigError(f"{sec._name('floors_m')}[{i}]", z, "floor heights must increase", sec.source)
     clearances = None
     if sec.has("clearances"):
-        from liftsim_ros.monitors.impact import parse_clearances
-
         clearances = parse_clearances(sec.raw("clearances"), sec._name("clearances"), sec.source)
     sec.done()
     return LiftInstallation(name, g, geo, susp, comp, car, cs, cw, zeta_v, guides, building, floors, clearances)

@@ -50,6 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from liftsim_ros.errors import ConfigError
+from liftsim_ros.validate import finite as _check_finite
 
 FloatArray = NDArray[np.float64]
 State4 = tuple[float, float, float, float]
@@ -246,11 +247,6 @@ def _merge(phases: Sequence[Phase]) -> list[Phase]:
 # profiles
 # ---------------------------------------------------------------------------
 
-
-def _check_finite(name: str, value: float) -> float:
-    if not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(name, value, "must be a finite number")
-    return float(value)
 
 
 class SCurveTrip:

@@ -30,6 +30,7 @@ import math
 from collections.abc import Iterable
 
 from liftsim_ros.errors import ConfigError
+from liftsim_ros.validate import positive as _positive
 
 __all__ = [
     "car_referred_stiffness_n_m",
@@ -61,11 +62,6 @@ def _ropes(n_ropes: int) -> int:
         raise ConfigError("roping.n_ropes", n_ropes, "must be an integer >= 1")
     return n_ropes
 
-
-def _positive(field: str, value: float) -> float:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
-        raise ConfigError(field, value, "must be a finite number > 0")
-    return float(value)
 
 
 def rope_tension_ratio(n: int, n_ropes: int) -> int:

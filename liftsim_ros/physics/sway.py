@@ -37,6 +37,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from liftsim_ros.errors import ConfigError
+from liftsim_ros.validate import finite as _finite
+from liftsim_ros.validate import positive as _positive
 
 FloatArray = NDArray[np.float64]
 F = TypeVar("F", float, FloatArray)
@@ -44,18 +46,6 @@ F = TypeVar("F", float, FloatArray)
 TWO_PI = 2.0 * math.pi
 
 
-def _positive(name: str, value: float, allow_zero: bool = False) -> float:
-    ok = isinstance(value, (int, float)) and math.isfinite(value)
-    ok = ok and (value >= 0 if allow_zero else value > 0)
-    if not ok:
-        raise ConfigError(name, value, "must be a finite number >= 0" if allow_zero else "must be a finite number > 0")
-    return float(value)
-
-
-def _finite(name: str, value: float) -> float:
-    if not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(name, value, "must be a finite number")
-    return float(value)
 
 
 # ---------------------------------------------------------------------------
