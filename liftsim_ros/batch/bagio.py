@@ -5,6 +5,10 @@ Writing: :class:`ContractBag` declares each topic with the contract's type and Q
 (:mod:`liftsim_ros.contract`) on first use, serialises rclpy messages to CDR and writes them
 with ``log_time = publish_time = the message's sim time`` (integer ns) and a per-topic
 sequence number. Raw CDR from another bag is copied byte for byte (:meth:`ContractBag.write_raw`).
+Payloads are the exact serialized size (:func:`liftsim_ros.io.cdr.serialize`, not rclpy's
+buffer estimate), so strict readers (rosbags' ``AnyReader``) accept them. Every bag also gets
+``/tf_static`` and ``/tf`` (:mod:`liftsim_ros.tf`), computed from the ``/drive/state`` and
+``/building/sway/state`` messages written or copied into it, stamped like them.
 
 Reading: :func:`read_inputs` returns what a re-simulation needs from a bag: the sway record
 (``/building/sway/state``, else ``/building/sway/displacement``), the drive plans
@@ -23,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from liftsim_ros import contract
+from liftsim_ros import contract, tf
 from liftsim_ros.errors import BagError
 from liftsim_ros.io import BagMessage, BagReader, BagWriter, QosProfile, TopicInfo, WriterOptions, cdr
 from liftsim_ros.io import messages as m
@@ -67,13 +71,31 @@ class ContractBag:
     Args:
         path: the bag directory (must not exist: :class:`~liftsim_ros.errors.BagError`).
         custom_data: strings for ``metadata.yaml``'s ``custom_data``.
+        frames: the geometry of the TF frames; default from the case YAML in ``custom_data``
+            (:data:`KEY_CASE_YAML`), and without either no TF is written.
     """
 
-    def __init__(self, path: str | Path, custom_data: Mapping[str, str] | None = None):
+    def __init__(
+        self,
+        path: str | Path,
+        custom_data: Mapping[str, str] | None = None,
+        frames: tf.FrameGeometry | None = None,
+    ):
         self.path = Path(path)
         self._writer = BagWriter(self.path, WriterOptions(custom_data=dict(custom_data or {})))
         self._seq: dict[str, int] = {}
         self.counts: dict[str, int] = {}
+        if frames is None and custom_data and custom_data.get(KEY_CASE_YAML):
+            frames = frames_of_case_yaml(custom_data[KEY_CASE_YAML])
+        self._tf = tf.TfTracker(frames) if frames is not None else None
+
+    def _write_tf(self, items: list[tuple[str, bytes]], t_ns: int) -> None:
+        for topic, data in items:
+            if topic not in self._seq:
+                self._declare(topic)
+            self._seq[topic] += 1
+            self.counts[topic] += 1
+            self._writer.write(topic, data, t_ns, t_ns, self._seq[topic])
 
     def _declare(self, topic: str) -> None:
         t = contract.topic(topic)
@@ -102,6 +124,11 @@ class ContractBag:
         self._seq[topic] += 1
         self.counts[topic] += 1
         self._writer.write(topic, cdr.serialize(msg), int(t_ns), int(t_ns), self._seq[topic])
+        if self._tf is not None:
+            if topic == tf.SWAY_TOPIC and len(msg.position) >= 2:
+                self._tf.on_sway((msg.position[0], msg.position[1]))
+            elif topic == tf.DRIVE_TOPIC and msg.points and len(msg.points[0].positions):
+                self._write_tf(self._tf.on_drive(int(t_ns), float(msg.points[0].positions[0])), int(t_ns))
 
     def write_raw(self, msg: BagMessage, sequence: int | None = None) -> None:
         """Copy a recorded message: the same CDR bytes, log and publish times."""
@@ -111,6 +138,8 @@ class ContractBag:
         self.counts[msg.topic] += 1
         seq = self._seq[msg.topic] if sequence is None else sequence
         self._writer.write(msg.topic, msg.data, msg.log_time_ns, msg.publish_time_ns, seq)
+        if self._tf is not None and msg.topic in (tf.DRIVE_TOPIC, tf.SWAY_TOPIC):
+            self._write_tf(self._tf.feed(msg.topic, msg.data), msg.log_time_ns)
 
     def finish(self) -> None:
         self._writer.finish()
@@ -122,6 +151,16 @@ class ContractBag:
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
         self.finish()
+
+
+def frames_of_case_yaml(text: str) -> tf.FrameGeometry | None:
+    """The TF frame geometry of a lift case given as YAML text (None: not a lift case)."""
+    import yaml
+
+    from liftsim_ros.physics.config import LiftCase, parse_case
+
+    case = parse_case(yaml.safe_load(text))
+    return tf.FrameGeometry.of(case) if isinstance(case, LiftCase) else None
 
 
 @dataclass
@@ -256,6 +295,7 @@ __all__ = [
     "INPUT_TOPICS",
     "ContractBag",
     "RecordedInputs",
+    "frames_of_case_yaml",
     "qos_profile",
     "read_inputs",
     "read_topic",
