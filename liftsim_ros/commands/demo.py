@@ -19,16 +19,22 @@ import time
 from pathlib import Path
 from typing import Any
 
+from liftsim_ros.commands.argtypes import DOMAIN_ID_MAX, bounded_float, bounded_int, existing_path, new_path
+
 START_S, DWELL_S, TAIL_S = 1.0, 3.0, 2.0  # the round trip starts at 1 s, dwells 3 s at the top, 2 s after
 NODES = ("building_sway", "drive_profile", "twin", "resonance_monitor", "impact_monitor", "ride_quality_monitor")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("config", nargs="?", default=None, help="installation YAML (default: the embedded thesis case)")
-    p.add_argument("--out", default=None, help="bag directory (default bags/demo-<stamp>)")
-    p.add_argument("--duration", type=float, default=None, help="sim seconds (default: the round trip + 2 s)")
-    p.add_argument("--speed", type=float, default=4.0, help="rated speed of the round trip, m/s (default 4)")
-    p.add_argument("--domain", type=int, default=None, help="DDS domain (default: 100 + pid %% 100)")
+    p.add_argument("config", nargs="?", default=None, type=existing_path,
+                   help="installation YAML (default: the embedded thesis case)")
+    p.add_argument("--out", type=new_path, default=None, help="bag directory (default bags/demo-<stamp>)")
+    p.add_argument("--duration", type=bounded_float(0.0, 3600.0, lo_open=True, unit="s"), default=None,
+                   help="sim seconds, at most 3600 (default: the round trip + 2 s)")
+    p.add_argument("--speed", type=bounded_float(0.0, 25.0, lo_open=True, unit="m/s"), default=4.0,
+                   help="rated speed of the round trip, (0, 25] m/s (default 4)")
+    p.add_argument("--domain", type=bounded_int(0, DOMAIN_ID_MAX), default=None,
+                   help=f"DDS domain, 0..{DOMAIN_ID_MAX} (default: 100 + pid %% 100)")
     p.add_argument("--no-report", action="store_true", help="skip the report plots")
     p.add_argument("--no-sway", action="store_true", help="building at rest (sway amplitudes 0): a control run")
 

@@ -12,6 +12,8 @@ import importlib.util
 import time
 from pathlib import Path
 
+from liftsim_ros.commands.argtypes import DOMAIN_ID_MAX, bounded_float, bounded_int, existing_path, float_list
+
 NAME = "run"
 HELP = "the live twin on wall time"
 
@@ -27,14 +29,20 @@ def available(name: str) -> bool:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("config", nargs="?", default=None, help="installation YAML (default: the embedded thesis case)")
+    p.add_argument("config", nargs="?", default=None, type=existing_path,
+                   help="installation YAML (default: the embedded thesis case)")
     p.add_argument("--params-dir", default=str(default_params_dir()), help="directory of <node>.yaml ROS params files")
-    p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0: until Ctrl-C)")
-    p.add_argument("--sway-source", default="", help="building_sway source: harmonic | stochastic | live | replay")
-    p.add_argument("--trips", default=None, help="comma-separated stop heights in m, e.g. 236,0 (default: params file)")
+    p.add_argument("--duration", type=bounded_float(0.0, 1e7, unit="s"), default=0.0,
+                   help="stop after this many seconds (0: until Ctrl-C)")
+    p.add_argument("--sway-source", default="", choices=("", "harmonic", "stochastic", "live", "replay"),
+                   metavar="SOURCE", help="building_sway source: harmonic | stochastic | live | replay")
+    p.add_argument("--trips", type=float_list(0.0, 10_000.0, unit="m"), default=None,
+                   help="comma-separated stop heights in m, e.g. 236,0 (default: params file)")
     p.add_argument("--no-monitors", action="store_true", help="run only building_sway, drive_profile and twin")
-    p.add_argument("--domain-id", type=int, default=None, help="ROS domain id (default: ROS_DOMAIN_ID)")
-    p.add_argument("--status-every", type=float, default=5.0, help="seconds between status lines")
+    p.add_argument("--domain-id", type=bounded_int(0, DOMAIN_ID_MAX), default=None,
+                   help=f"ROS domain id, 0..{DOMAIN_ID_MAX} (default: ROS_DOMAIN_ID)")
+    p.add_argument("--status-every", type=bounded_float(0.1, 3600.0, unit="s"), default=5.0,
+                   help="seconds between status lines")
 
 
 def build_params(args: argparse.Namespace) -> dict[str, dict[str, object]]:
@@ -44,7 +52,7 @@ def build_params(args: argparse.Namespace) -> dict[str, dict[str, object]]:
     if args.sway_source:
         params["building_sway"] = {"source": args.sway_source}
     if args.trips:
-        params["drive_profile"] = {"trips": [float(x) for x in args.trips.split(",") if x.strip()]}
+        params["drive_profile"] = {"trips": [float(x) for x in args.trips]}
     return params
 
 
@@ -74,4 +82,6 @@ def run(args: argparse.Namespace) -> int:
                     )
         except KeyboardInterrupt:
             print("liftsim run: stopping", flush=True)
+        finally:
+            dog.stop()
     return 0

@@ -6,6 +6,12 @@ Unknown keys, missing keys, wrong types, wrong units and values outside their
 rule are :class:`~liftsim_ros.errors.ConfigError` naming the dotted field, the
 value and the rule.
 
+Files are read strictly (:func:`read_yaml`): UTF-8 text only (no binary content, at most
+:data:`MAX_CONFIG_BYTES`), valid YAML, no key twice in a mapping; each failure names the
+file, the line and the rule. Masses, stiffnesses and sway amplitudes have plausibility
+bounds (:data:`PLAUSIBLE`), so a unit slip (grams for kg, ``car_kg: 1`` and 400 zeros) is
+an error rather than a silent, absurd model.
+
 Two kinds of file exist: ``kind: lift`` (the 1:1 high-rise installation of the
 thesis, Ch. 4/5) and ``kind: rig`` (the single-rope test rig of Ch. 3).
 """
@@ -37,6 +43,33 @@ _UNITS: dict[str, tuple[str, ...]] = {
     "_s": ("s",),
     "_rad": ("rad",),
 }
+
+
+#: the largest config file read, bytes (a config is a page of text)
+MAX_CONFIG_BYTES = 4 * 1024 * 1024
+
+#: plausibility bounds (inclusive upper limits, SI) on masses, stiffnesses and sway amplitudes;
+#: a value above one is a typing or unit error, reported with the bound
+PLAUSIBLE: dict[str, float] = {
+    "car_kg": 1.0e5,  # the heaviest lift cars (incl. load) are ~ 20 t
+    "comp_sheave_kg": 5.0e4,
+    "counterweight_kg": 2.0e5,
+    "end_mass_kg": 1.0e5,
+    "mass_per_length_kg_m": 100.0,  # steel rope ~ 0.1-10 kg/m
+    "axial_stiffness_n": 1.0e10,  # EA of a 40 mm rope ~ 1e8 N, of a large set ~ 1e9 N
+    "stiffness_n_m": 1.0e9,  # guides, frames
+    "amplitude_m": 5.0,  # top-floor sway of the tallest towers is ~ 1-2 m
+    "rms_m": 3.0,
+    "count": 64,  # ropes in one set
+}
+
+
+def _plausible(key: str) -> float:
+    return PLAUSIBLE[key]
+
+
+def _implausible(bound: float, unit: str) -> str:
+    return f"implausible: must be <= {bound:g} {unit} (plausibility bound; a typing or unit error?)"
 
 
 class _Section:
@@ -81,15 +114,19 @@ class _Section:
         ge: float | None = None,
         le: float | None = None,
         lt: float | None = None,
+        plausible: float | None = None,
     ) -> float:
+        """A number with its rules; ``plausible``: an upper plausibility bound (see :data:`PLAUSIBLE`)."""
         name = self._name(key)
         value = self.raw(key, default if default is not None else ...)
         number = _parse_quantity(name, key, value, self.source)
+        unit = next((_UNITS[s][0] for s in sorted(_UNITS, key=len, reverse=True) if key.endswith(s)), "")
         rules = [
             (gt is not None and not number > gt, f"must be > {gt}"),
             (ge is not None and not number >= ge, f"must be >= {ge}"),
             (le is not None and not number <= le, f"must be <= {le}"),
             (lt is not None and not number < lt, f"must be < {lt}"),
+            (plausible is not None and not number <= plausible, _implausible(plausible or 0.0, unit)),
         ]
         for broken, rule in rules:
             if broken:
@@ -137,7 +174,10 @@ def _parse_quantity(name: str, key: str, value: object, source: str | None) -> f
     if isinstance(value, bool):
         raise ConfigError(name, value, "must be a number", source)
     if isinstance(value, int | float):
-        number = float(value)
+        try:
+            number = float(value)
+        except OverflowError:  # an int of hundreds of digits
+            raise ConfigError(name, _short(value), "out of range: must be a finite number", source) from None
     elif isinstance(value, str):
         parts = value.split()
         suffix = next((s for s in sorted(_UNITS, key=len, reverse=True) if key.endswith(s)), None)
@@ -368,10 +408,16 @@ Case = LiftCase | RigCase
 # ---------------------------------------------------------------------------
 
 
+def _short(value: object) -> object:
+    """A value for an error message: huge numbers and long strings cut to a readable length."""
+    text = value if isinstance(value, str) else repr(value)
+    return value if len(text) <= 60 else f"{text[:24]}...({len(text)} characters)...{text[-8:]}"
+
+
 def _rope_set(sec: _Section) -> RopeSet:
-    count = sec.integer("count", ge=1)
-    mass = sec.num("mass_per_length_kg_m", gt=0.0)
-    ea = sec.num("axial_stiffness_n", gt=0.0)
+    count = sec.integer("count", ge=1, le=int(_plausible("count")))
+    mass = sec.num("mass_per_length_kg_m", gt=0.0, plausible=_plausible("mass_per_length_kg_m"))
+    ea = sec.num("axial_stiffness_n", gt=0.0, plausible=_plausible("axial_stiffness_n"))
     basis = sec.choice("axial_stiffness_of", ("one_rope", "rope_set"))
     zeta = sec.num("lateral_damping_ratio", 0.01, ge=0.0, lt=1.0)
     sec.done()
@@ -379,7 +425,7 @@ def _rope_set(sec: _Section) -> RopeSet:
 
 
 def _harmonic(sec: _Section) -> Harmonic:
-    amp = sec.num("amplitude_m", ge=0.0)
+    amp = sec.num("amplitude_m", ge=0.0, plausible=_plausible("amplitude_m"))
     freq = sec.num("freq_hz", gt=0.0, le=50.0)
     sec.done()
     return Harmonic(amp, freq)
@@ -475,15 +521,15 @@ def _lift_installation(sec: _Section) -> LiftInstallation:
     susp = _rope_set(sec.sub("suspension_ropes"))
     comp = _rope_set(sec.sub("compensating_ropes"))
     ms = sec.sub("masses")
-    car = ms.num("car_kg", gt=0.0)
-    cs = ms.num("comp_sheave_kg", gt=0.0)
-    cw = ms.num("counterweight_kg", gt=0.0)
+    car = ms.num("car_kg", gt=0.0, plausible=_plausible("car_kg"))
+    cs = ms.num("comp_sheave_kg", gt=0.0, plausible=_plausible("comp_sheave_kg"))
+    cw = ms.num("counterweight_kg", gt=0.0, plausible=_plausible("counterweight_kg"))
     zeta_v = ms.num("vertical_damping_ratio", 0.3, ge=0.0, lt=2.0)
     ms.done()
     gds = sec.sub("guides")
     guides = Guides(
-        gds.num("in_plane_stiffness_n_m", ge=0.0),
-        gds.num("out_of_plane_stiffness_n_m", ge=0.0),
+        gds.num("in_plane_stiffness_n_m", ge=0.0, plausible=_plausible("stiffness_n_m")),
+        gds.num("out_of_plane_stiffness_n_m", ge=0.0, plausible=_plausible("stiffness_n_m")),
         gds.num("damping_ratio", 0.0, ge=0.0, lt=2.0),
     )
     gds.done()
@@ -530,8 +576,8 @@ def _sway(sec: _Section) -> SwaySpec:
             in_plane=Harmonic(0.0, sec.num("freq_in_plane_hz", gt=0.0)),
             out_of_plane=Harmonic(0.0, sec.num("freq_out_of_plane_hz", gt=0.0)),
             damping_ratio=sec.num("damping_ratio", 0.015, gt=0.0, lt=1.0),
-            rms_in_plane_m=sec.num("rms_in_plane_m", ge=0.0),
-            rms_out_of_plane_m=sec.num("rms_out_of_plane_m", ge=0.0),
+            rms_in_plane_m=sec.num("rms_in_plane_m", ge=0.0, plausible=_plausible("rms_m")),
+            rms_out_of_plane_m=sec.num("rms_out_of_plane_m", ge=0.0, plausible=_plausible("rms_m")),
             seed=sec.integer("seed", 0),
             spectrum=sec.choice("spectrum", ("davenport", "kaimal", "vortex"), "davenport"),
         )
@@ -582,12 +628,14 @@ def _rig(root: _Section) -> RigCase:
         name=sec.text("name", "rig"),
         gravity_m_s2=sec.num("gravity_m_s2", 9.81, gt=0.0),
         length_m=rs.num("length_m", gt=0.0),
-        mass_per_length_kg_m=rs.num("mass_per_length_kg_m", gt=0.0),
-        axial_stiffness_n=rs.num("axial_stiffness_n", gt=0.0),
+        mass_per_length_kg_m=rs.num("mass_per_length_kg_m", gt=0.0, plausible=_plausible("mass_per_length_kg_m")),
+        axial_stiffness_n=rs.num("axial_stiffness_n", gt=0.0, plausible=_plausible("axial_stiffness_n")),
         damping_ratio_in_plane=rs.num("damping_ratio_in_plane", 0.01, ge=0.0, lt=1.0),
         damping_ratio_out_of_plane=rs.num("damping_ratio_out_of_plane", 0.01, ge=0.0, lt=1.0),
-        end_mass_kg=sec.num("end_mass_kg", gt=0.0),
-        frame_stiffness_in_plane_n_m=sec.num("frame_stiffness_in_plane_n_m", ge=0.0),
+        end_mass_kg=sec.num("end_mass_kg", gt=0.0, plausible=_plausible("end_mass_kg")),
+        frame_stiffness_in_plane_n_m=sec.num(
+            "frame_stiffness_in_plane_n_m", ge=0.0, plausible=_plausible("stiffness_n_m")
+        ),
         longitudinal_damping_ratio=sec.num("longitudinal_damping_ratio", 1.0, ge=0.0, le=5.0),
     )
     rs.done()
@@ -616,18 +664,117 @@ def parse_case(data: object, source: str | None = None) -> Case:
     return LiftCase(inst, scen, source)
 
 
-def load_case(path: str | Path) -> Case:
-    """Read and validate an installation + scenario YAML file."""
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that refuses a key given twice in one mapping (YAML 1.2 forbids it;
+    PyYAML would silently keep the last) and reports over-long integers with their line."""
+
+
+class _YamlRuleError(Exception):
+    def __init__(self, line: int, value: object, rule: str):
+        super().__init__(rule)
+        self.line, self.value, self.rule = line, value, rule
+
+
+def _construct_strict_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> Any:
+    seen: dict[object, int] = {}
+    for key_node, _value_node in node.value:
+        if key_node.tag == "tag:yaml.org,2002:merge":
+            continue
+        key = loader.construct_object(key_node, deep=True)
+        try:
+            first = seen.get(key)
+        except TypeError:  # unhashable key: PyYAML reports it itself
+            continue
+        line = key_node.start_mark.line + 1
+        if first is not None:
+            raise _YamlRuleError(
+                line, key, f"duplicate key (first given at line {first}); each key may appear once in a mapping"
+            )
+        seen[key] = line
+    return loader.construct_mapping(node, deep=deep)
+
+
+def _construct_strict_int(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> Any:
+    try:
+        return loader.construct_yaml_int(node)
+    except ValueError:  # more digits than int() takes
+        raise _YamlRuleError(node.start_mark.line + 1, _short(node.value), "integer too long to be a number") from None
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_strict_mapping)
+_StrictLoader.add_constructor("tag:yaml.org,2002:int", _construct_strict_int)
+
+#: characters YAML text may not hold (C0 controls but tab, LF and CR; DEL; C1 but NEL)
+_NOT_TEXT = {c for c in range(0x20) if c not in (0x09, 0x0A, 0x0D)} | {0x7F} | (set(range(0x80, 0xA0)) - {0x85})
+
+
+def read_yaml(path: str | Path, max_bytes: int = MAX_CONFIG_BYTES) -> Any:
+    """Parse a YAML config file strictly; every failure is a ConfigError naming the file and line.
+
+    Rules: readable, at most ``max_bytes``, UTF-8 text (no NUL or other control characters:
+    a binary file is refused), valid YAML, no duplicate key in any mapping.
+    """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        with p.open("rb") as f:
+            data = f.read(max_bytes + 1)
     except OSError as exc:
-        raise ConfigError("path", str(p), f"cannot be read ({exc.strerror})") from None
+        raise ConfigError("path", source, f"cannot be read ({exc.strerror})") from None
+    if len(data) > max_bytes:
+        raise ConfigError("size", f"> {max_bytes} bytes", f"too large for a config file (at most {max_bytes})", source)
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        nul_line = data.count(b"\n", 0, nul) + 1
+        raise ConfigError(
+            f"line {nul_line}", "NUL byte",
+            "binary content: a config file is UTF-8 YAML text", source,
+        )
     try:
-        data = yaml.safe_load(text)
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise ConfigError(
+            f"line {line}", data[exc.start : exc.start + 4],
+            f"not UTF-8 text (byte 0x{data[exc.start]:02x} at column {col}); config files are UTF-8 YAML", source,
+        ) from None
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    bad = next((i for i, ch in enumerate(text) if ord(ch) in _NOT_TEXT), None)
+    if bad is not None:
+        line = text.count("\n", 0, bad) + 1
+        col = bad - (text.rfind("\n", 0, bad) + 1) + 1
+        raise ConfigError(
+            f"line {line}", f"U+{ord(text[bad]):04X}",
+            f"binary content: control character at column {col}; a config file is YAML text", source,
+        )
+    try:
+    source = str(p)
+        return yaml.load(text, Loader=_StrictLoader)  # a SafeLoader subclass
+    except _YamlRuleError as exc:
+        raise ConfigError(f"line {exc.line}", exc.value, exc.rule, source) from None
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"line {mark.line + 1}" if mark is not None else "yaml"
+        what = " ".join(str(x) for x in (exc.context, exc.problem) if x)
+        raise ConfigError(where, _line_text(text, mark), f"not valid YAML ({what})", source) from None
     except yaml.YAMLError as exc:
-        raise ConfigError("yaml", str(p), f"is not valid YAML ({exc})") from None
-    return parse_case(data, str(p))
+        raise ConfigError("yaml", source, f"not valid YAML ({exc})", source) from None
+    except RecursionError:
+        raise ConfigError("yaml", source, "nested too deeply to be a config file", source) from None
+
+
+def _line_text(text: str, mark: Any) -> str:
+    if mark is None:
+        return ""
+    lines = text.splitlines()
+    line = lines[mark.line] if 0 <= mark.line < len(lines) else ""
+    return line if len(line) <= 60 else line[:57] + "..."
+
+
+def load_case(path: str | Path) -> Case:
+    """Read and validate an installation + scenario YAML file (read strictly, :func:`read_yaml`)."""
+    return parse_case(read_yaml(path), str(Path(path)))
 
 
 def load_lift_case(path: str | Path) -> LiftCase:

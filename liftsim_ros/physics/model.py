@@ -89,6 +89,7 @@ guides have a dashpot 2 ζ_g sqrt(k M1) to the building.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import IntEnum
 from typing import Protocol
 
 import numpy as np
@@ -102,6 +103,36 @@ Array = NDArray[np.float64]
 
 PLANES: tuple[str, ...] = ("in_plane", "out_of_plane")
 END_BUILDING, END_GROUND, END_DOF = 0, 1, 2
+# the vertical modal damping is recomputed when any section length has moved by this fraction since the last
+# computation (its frequencies go as L^-1/2, so the damping is then off by at most half of it)
+CV_REFRESH_REL_LENGTH = 1e-3
+
+
+class MSlot(IntEnum):
+    """Mass pattern slot of each section: coefficient n m L times the Galerkin mass P0."""
+
+    INERTIA = 0
+
+
+class CSlot(IntEnum):
+    """Damping / gyroscopic pattern slots of each section (coefficient in :meth:`RopeCarModel.coefficients`)."""
+
+    CORIOLIS_C0 = 0  # 2 n m L c0 · D0
+    CORIOLIS_C1 = 1  # 2 n m L c1 · D1
+    DAMPING_IN_PLANE = 2  # modal rope damping on the sine modes, in-plane
+    DAMPING_OUT_OF_PLANE = 3  # the same, out-of-plane
+
+
+class KSlot(IntEnum):
+    """Stiffness pattern slots of each section (coefficient in :meth:`RopeCarModel.coefficients`)."""
+
+    CENTRIFUGAL_C0C0 = 0  # n m L c0² · S0
+    CENTRIFUGAL_C0C1 = 1  # 2 n m L c0 c1 · S1
+    CENTRIFUGAL_C1C1 = 2  # n m L c1² · S2
+    CONVECTIVE_D0 = 3  # n m L (ċ0 + c0 c1) · D0
+    CONVECTIVE_D1 = 4  # n m L (ċ1 + c1²) · D1
+    TENSION_TOP = 5  # n T_top / L · A0 (uniform tension)
+    TENSION_GRADIENT = 6  # n (T_bot − T_top) / L · A1 (tension growing along s)
 
 
 @dataclass(frozen=True)
@@ -240,18 +271,29 @@ class RopeCarModel:
 
     def __init__(self, params: ModelParams):
         self.params = params
-        p = params
+        self.basis: BasisIntegrals = basis_integrals(params.n_modes)
+        self._layout()
+        self._pattern_matrices()
+        self._junction_constants()
+        self._axial_slings()
+        self._strain_groups()
+        self._vertical_structure()
+        self._stretching_scatter()
+        self._cv_lengths: Array | None = None
+        self._cv: Array = np.zeros((self.n_vert, self.n_vert))
+        self._n_rhs = 0
+
+    # ---- construction phases (in order; each reads only what the ones before set) -------------
+    def _layout(self) -> None:
+        """DOF layout and the extended index ``ext[plane, section, coefficient]`` (DOF or n_dof + slot)."""
+        p = self.params
         n_sec, nm = p.n_sections, p.n_modes
-        self.basis: BasisIntegrals = basis_integrals(nm)
-        b = self.basis
-        # --- layout ---------------------------------------------------------
         self.n_junctions = tuple(len(j) for j in p.junctions)
         lat = [n_sec * nm + nj for nj in self.n_junctions]
         self.lat_base = (0, lat[0])
         self.vert_base = lat[0] + lat[1]
         self.n_vert = len(p.vertical_names) if p.vertical else 0
         self.n_dof = self.vert_base + self.n_vert
-        # extended index of every section coefficient: DOF index or n_dof + slot
         ext = np.full((2, n_sec, nm + 2), -1, dtype=np.int64)
         slots: list[tuple[int, int, int]] = []
         for pl in range(2):
@@ -279,35 +321,63 @@ class RopeCarModel:
         self._slot_end = np.array([s[2] for s in slots], dtype=np.int64)
         self._slot_ground = np.array([p.end_kind[s] == END_GROUND for s in slots], dtype=bool)
 
-        # --- pattern matrices ---------------------------------------------
-        def scatter(mat: Array, sec: int, planes: tuple[int, ...] = (0, 1)) -> Array:
-            out = np.zeros((self.n_dof, self.n_ext))
-            for pl in planes:
-                idx = ext[pl, sec]
-                rows = idx < self.n_dof
-                out[np.ix_(idx[rows], idx)] += mat[rows]
-            return out
+    def _scatter(self, mat: Array, sec: int, planes: tuple[int, ...] = (0, 1)) -> Array:
+        """A section matrix ``(N + 2, N + 2)`` placed on its DOF rows and extended columns, ``(n_dof, n_ext)``."""
+        out = np.zeros((self.n_dof, self.n_ext))
+        for pl in planes:
+            idx = self.ext[pl, sec]
+            rows = idx < self.n_dof
+            out[np.ix_(idx[rows], idx)] += mat[rows]
+        return out
 
-        m_terms, c_terms, k_terms = [], [], []
+    def _pattern_matrices(self) -> None:
+        """The constant patterns: ``pattern_M/C/K[section, slot]`` of shape ``(n_dof · n_ext,)``.
+
+        M, C, K at an instant are Σ coefficient[section, slot] · pattern[section, slot] (slots:
+        :data:`M_SLOTS`, :data:`C_SLOTS`, :data:`K_SLOTS`, coefficients from :meth:`coefficients`).
+        """
+        b = self.basis
+        nm = self.params.n_modes
         mode_diag = np.zeros((nm + 2, nm + 2))
         mode_diag[1:-1, 1:-1] = np.diag(np.arange(1, nm + 1, dtype=float))
-        for i in range(n_sec):
-            m_terms.append(scatter(b.P0, i))
-            c_terms += [scatter(b.D0, i), scatter(b.D1, i)]
-            c_terms += [scatter(mode_diag, i, (0,)), scatter(mode_diag, i, (1,))]
-            k_terms += [
-                scatter(b.S0, i),
-                scatter(b.S1, i),
-                scatter(b.S2, i),
-                scatter(b.D0, i),
-                scatter(b.D1, i),
-                scatter(b.A0, i),
-                scatter(b.A1, i),
-            ]
-        self._GM = np.array(m_terms).reshape(len(m_terms), -1)
-        self._GC = np.array(c_terms).reshape(len(c_terms), -1)
-        self._GK = np.array(k_terms).reshape(len(k_terms), -1)
-        # constant parts: junction masses / springs / dashpots
+        m_mats = {MSlot.INERTIA: (b.P0, (0, 1))}
+        c_mats = {
+            CSlot.CORIOLIS_C0: (b.D0, (0, 1)),
+            CSlot.CORIOLIS_C1: (b.D1, (0, 1)),
+            CSlot.DAMPING_IN_PLANE: (mode_diag, (0,)),
+            CSlot.DAMPING_OUT_OF_PLANE: (mode_diag, (1,)),
+        }
+        k_mats = {
+            KSlot.CENTRIFUGAL_C0C0: (b.S0, (0, 1)),
+            KSlot.CENTRIFUGAL_C0C1: (b.S1, (0, 1)),
+            KSlot.CENTRIFUGAL_C1C1: (b.S2, (0, 1)),
+            KSlot.CONVECTIVE_D0: (b.D0, (0, 1)),
+            KSlot.CONVECTIVE_D1: (b.D1, (0, 1)),
+            KSlot.TENSION_TOP: (b.A0, (0, 1)),
+            KSlot.TENSION_GRADIENT: (b.A1, (0, 1)),
+        }
+
+        def patterns(mats: dict[int, tuple[Array, tuple[int, ...]]], n_slots: int) -> Array:
+            out = np.zeros((self.params.n_sections, n_slots, self.n_dof * self.n_ext))
+            for i in range(self.params.n_sections):
+                for slot, (mat, planes) in mats.items():
+                    out[i, slot] = self._scatter(mat, i, planes).reshape(-1)
+            return out
+
+        self.pattern_M = patterns(m_mats, len(MSlot))
+        self.pattern_C = patterns(c_mats, len(CSlot))
+        self.pattern_K = patterns(k_mats, len(KSlot))
+        # flat (section-major, slot-minor) views for the coefficient products
+        self._GM = self.pattern_M.reshape(-1, self.n_dof * self.n_ext)
+        self._GC = self.pattern_C.reshape(-1, self.n_dof * self.n_ext)
+        self._GK = self.pattern_K.reshape(-1, self.n_dof * self.n_ext)
+        # the uniform-tension (A0) pattern of each section, for the stretching Jacobian
+        self._GA0 = self.pattern_K[:, KSlot.TENSION_TOP]
+
+    def _junction_constants(self) -> None:
+        """Constant M, C, K parts: junction masses, guide springs and dashpots."""
+        p = self.params
+        n_sec, nm = p.n_sections, p.n_modes
         self._M0 = np.zeros((self.n_dof, self.n_dof))
         self._C0 = np.zeros((self.n_dof, self.n_dof))
         self._K0 = np.zeros((self.n_dof, self.n_dof))
@@ -320,6 +390,11 @@ class RopeCarModel:
                 self._K0[d, d] += junc.stiffness_n_m
                 i, e = junc.ends[0]
                 self._junc_idx.append((pl, d, junc, i, e))
+
+    def _axial_slings(self) -> None:
+        """n:1 sling length ratios and series stiffnesses (validated)."""
+        p = self.params
+        n_sec = p.n_sections
         self._ratio = np.ones(n_sec) if p.axial_length_ratio is None else np.asarray(p.axial_length_ratio, float)
         self._k_series = (
             np.full(n_sec, np.inf) if p.axial_series_stiffness_n_m is None
@@ -332,6 +407,11 @@ class RopeCarModel:
             if axial.shape != (n_sec,) or not np.all(valid):
                 raise ValueError(f"{axial_name} must have shape {(n_sec,)} with every entry valid, got {axial}")
         self._has_series = bool(np.any(np.isfinite(self._k_series)))
+
+    def _strain_groups(self) -> None:
+        """Sections sharing one tension: indicator ``_G`` (n_groups, n_sections) and each group's lead."""
+        p = self.params
+        n_sec = p.n_sections
         group = np.arange(n_sec) if p.strain_group is None else np.asarray(p.strain_group, dtype=np.int64)
         if group.shape != (n_sec,):
             raise ValueError(f"strain_group must have shape {(n_sec,)}, got {group.shape}")
@@ -339,6 +419,12 @@ class RopeCarModel:
         self._G = np.array([group == g for g in ids], dtype=float)  # (n_groups, n_sections)
         self._lead = np.array([int(np.argmax(group == g)) for g in ids], dtype=np.int64)
         self._grouped = len(ids) < n_sec
+
+    def _vertical_structure(self) -> None:
+        """Vertical DOFs: end coefficients, per-section stiffness and lumped-mass patterns, constant extras,
+        and the incidence ``_inc`` of section ends on vertical DOFs (e_u = −(u @ inc)/L)."""
+        p = self.params
+        n_sec = p.n_sections
         self._general_vertical = (
             p.vertical_top_coef is not None
             or p.vertical_bot_coef is not None
@@ -348,11 +434,13 @@ class RopeCarModel:
         self._top_coef = np.zeros((self.n_vert, n_sec))
         self._bot_coef = np.zeros((self.n_vert, n_sec))
         self._MV = np.zeros((n_sec, self.n_vert, self.n_vert))
+        self._KV = np.zeros((n_sec, self.n_vert, self.n_vert))
+        self._mv_sqrt = np.zeros(self.n_vert)
+        self._kv_extra = np.zeros((self.n_vert, self.n_vert))
         if self.n_vert:
             vb = self.vert_base
             self._M0[vb:, vb:] += np.diag(p.vertical_mass_kg)
             # vertical stiffness pattern per section: n EA / L times [[1,-1],[-1,1]] on (top, bot)
-            self._KV = np.zeros((n_sec, self.n_vert, self.n_vert))
             if p.vertical_top_coef is None and p.vertical_bot_coef is None:
                 for i in range(n_sec):
                     t, bt = p.vertical_top[i], p.vertical_bot[i]
@@ -388,20 +476,9 @@ class RopeCarModel:
                         raise ValueError(f"{name} must have shape {(self.n_vert, self.n_vert)}")
                     mat[vb:, vb:] += extra
             self._mv_sqrt = np.sqrt(p.vertical_mass_kg)
-            self._kv_extra = (
-                np.zeros((self.n_vert, self.n_vert)) if p.vertical_extra_K is None else np.asarray(p.vertical_extra_K)
-            )
-        self._nEA = p.n_ropes * p.ea_one_rope_n
-        self._nm = p.n_ropes * p.mass_per_length_kg_m
-        # nonlinear scatter: lateral section entries -> DOF rows (dense, small)
-        flat = ext.reshape(-1)
-        self._scatter_lat = np.zeros((self.n_dof, flat.size))
-        keep = np.nonzero(flat < self.n_dof)[0]
-        self._scatter_lat[flat[keep], keep] = 1.0
-        # rows/cols of each section's coefficients in the strain gradient
-        self._grad_rows = np.broadcast_to(np.arange(n_sec)[None, :, None], ext.shape).reshape(-1)
-        self._grad_cols = flat
-        # incidence of section ends on vertical DOFs: +1 bottom, -1 top (e_u = -(u @ inc)/L)
+            if p.vertical_extra_K is not None:
+                self._kv_extra = np.asarray(p.vertical_extra_K)
+        # incidence of section ends on vertical DOFs: +1 bottom, -1 top
         # (with end coefficients: bottom minus top coefficient vector of each section)
         self._inc = np.zeros((self.n_vert, n_sec))
         if p.vertical_top_coef is not None and self.n_vert:
@@ -415,11 +492,19 @@ class RopeCarModel:
             followers = np.setdiff1d(np.arange(n_sec), self._lead)
             if np.any(self._inc[:, followers]) or np.any(self._MV[followers]):
                 raise ValueError("strain_group: only a group's first section may carry vertical end coefficients")
-        # the A0 (uniform tension) pattern of each section, for the Jacobian
-        self._GA0 = self._GK[5::7]
-        self._cv_lengths: Array | None = None
-        self._cv: Array = np.zeros((self.n_vert, self.n_vert))
-        self._n_rhs = 0
+
+    def _stretching_scatter(self) -> None:
+        """Rope totals and the maps of the stretching terms: lateral section entries → DOF rows, and the
+        rows / columns of each section's coefficients in the strain gradient."""
+        p = self.params
+        self._nEA = p.n_ropes * p.ea_one_rope_n
+        self._nm = p.n_ropes * p.mass_per_length_kg_m
+        flat = self.ext.reshape(-1)
+        self._scatter_lat = np.zeros((self.n_dof, flat.size))
+        keep = np.nonzero(flat < self.n_dof)[0]
+        self._scatter_lat[flat[keep], keep] = 1.0
+        self._grad_rows = np.broadcast_to(np.arange(p.n_sections)[None, :, None], self.ext.shape).reshape(-1)
+        self._grad_cols = flat
 
     # ------------------------------------------------------------------
     @property
@@ -427,7 +512,7 @@ class RopeCarModel:
         return self._n_rhs
 
     def coefficients(self, fr: InputFrame) -> tuple[Array, Array, Array]:
-        """Scalar multipliers of the M, C, K pattern matrices at one instant."""
+        """Scalar multipliers of the M, C, K pattern matrices at one instant, flat ``[section, slot]``."""
         p = self.params
         L, Ld, Ldd = fr.length_m, fr.length_rate_m_s, fr.length_acc_m_s2
         nm = self._nm
@@ -441,21 +526,22 @@ class RopeCarModel:
         mL = nm * L
         t_mean = 0.5 * (fr.tension_top_n + fr.tension_bot_n)
         damp = p.lateral_damping_ratio * (np.pi * np.sqrt(t_mean * p.mass_per_length_kg_m) * p.n_ropes)
+        n_sec = p.n_sections
         cm = mL
-        cc = np.stack([2 * mL * c0, 2 * mL * c1, damp[0], damp[1]], axis=1).reshape(-1)
-        ck = np.stack(
-            [
-                mL * c0**2,
-                2 * mL * c0 * c1,
-                mL * c1**2,
-                mL * d0,
-                mL * d1,
-                p.n_ropes * fr.tension_top_n / L,
-                p.n_ropes * (fr.tension_bot_n - fr.tension_top_n) / L,
-            ],
-            axis=1,
-        ).reshape(-1)
-        return cm, cc, ck
+        cc = np.empty((n_sec, len(CSlot)))
+        cc[:, CSlot.CORIOLIS_C0] = 2 * mL * c0
+        cc[:, CSlot.CORIOLIS_C1] = 2 * mL * c1
+        cc[:, CSlot.DAMPING_IN_PLANE] = damp[0]
+        cc[:, CSlot.DAMPING_OUT_OF_PLANE] = damp[1]
+        ck = np.empty((n_sec, len(KSlot)))
+        ck[:, KSlot.CENTRIFUGAL_C0C0] = mL * c0**2
+        ck[:, KSlot.CENTRIFUGAL_C0C1] = 2 * mL * c0 * c1
+        ck[:, KSlot.CENTRIFUGAL_C1C1] = mL * c1**2
+        ck[:, KSlot.CONVECTIVE_D0] = mL * d0
+        ck[:, KSlot.CONVECTIVE_D1] = mL * d1
+        ck[:, KSlot.TENSION_TOP] = p.n_ropes * fr.tension_top_n / L
+        ck[:, KSlot.TENSION_GRADIENT] = p.n_ropes * (fr.tension_bot_n - fr.tension_top_n) / L
+        return cm, cc.reshape(-1), ck.reshape(-1)
 
     def boundary_motion(self, fr: InputFrame) -> Array:
         """Prescribed end displacements, shape ``(n_slots, 3)``: [x, ẋ, ẍ] per slot."""
@@ -498,9 +584,13 @@ class RopeCarModel:
                 c_sec = 2.0 * sd[0] * np.sqrt(k_ax * sd[1])
                 C[vb:, vb:] += np.tensordot(c_sec, self._KV, axes=1)
             else:
-                # modal damping changes slowly with the lengths: refresh it when any length moved 0.1 %
+                # modal damping changes slowly with the lengths: refresh it when any length moved by
+                # CV_REFRESH_REL_LENGTH
                 lengths = fr.length_m
-                if self._cv_lengths is None or np.max(np.abs(lengths / self._cv_lengths - 1.0)) > 1e-3:
+                stale = self._cv_lengths is None or bool(
+                    np.max(np.abs(lengths / self._cv_lengths - 1.0)) > CV_REFRESH_REL_LENGTH
+                )
+                if stale:
                     if self._general_vertical:
                         self._cv = self.vertical_damping(kv + self._kv_extra, M[vb:, vb:])
                     else:
