@@ -16,6 +16,7 @@ import sys
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+from liftsim_ros.commands.argtypes import OneLineParser
 from liftsim_ros.errors import LiftsimError
 
 #: sub-command name -> module under liftsim_ros.commands, with its one-line help
@@ -32,7 +33,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="liftsim", description=__doc__.splitlines()[0])
+    parser: argparse.ArgumentParser = OneLineParser(prog="liftsim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
@@ -62,6 +63,10 @@ def main(argv: list[str] | None = None) -> int:
         return int(mod.run(args) or 0)
     except LiftsimError as exc:
         print(f"liftsim {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # a path the checks could not foresee (disk full, permissions changed)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"liftsim {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"liftsim {args.command}: interrupted", file=sys.stderr)

@@ -36,11 +36,11 @@ Emit = Callable[[str, int, object], None]
 
 def is_vertical_config(path: str | Path) -> bool:
     """True if the YAML file's top level is a mapping with the key ``vertical_model``."""
-    import yaml
+    from liftsim_ros.physics.config import read_yaml
 
     try:
-        doc = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError):
+        doc = read_yaml(path)
+    except ConfigError:
         return False  # the lift-case loader reports the error with its own message
     return isinstance(doc, Mapping) and "vertical_model" in doc
 

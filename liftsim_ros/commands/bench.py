@@ -19,16 +19,21 @@ import json
 import os
 import sys
 
+from liftsim_ros.commands.argtypes import bounded_float, existing_path, int_list
+
 BENCHES = ("speed", "recorder", "realtime", "bridge", "vertical")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("what", nargs="*", default=["speed"], help=f"benchmarks: {', '.join(BENCHES)} (default speed)")
-    p.add_argument("--config", default=None, help="installation YAML (default: the embedded thesis case)")
-    p.add_argument("--modes", default="2,4,8", help="mode counts for the speed bench (default 2,4,8)")
-    p.add_argument("--duration", type=float, default=None,
+    p.add_argument("--config", default=None, type=existing_path,
+                   help="installation YAML (default: the embedded thesis case)")
+    p.add_argument("--modes", type=int_list(1, 16), default=None,
+                   help="mode counts for the speed bench, each 1..16 (default 2,4,8)")
+    p.add_argument("--duration", type=bounded_float(0.0, 86_400.0, lo_open=True, unit="s"), default=None,
                    help="seconds for recorder (10), realtime (60) and bridge (10)")
-    p.add_argument("--rate", type=float, default=None, help="messages per second for the recorder bench (10000)")
+    p.add_argument("--rate", type=bounded_float(1.0, 1e6, unit="msg/s"), default=None,
+                   help="messages per second for the recorder bench (10000)")
     p.add_argument("--low-latency", action="store_true",
                    help="realtime: envelopes at 100 Hz and monitors publishing on every input")
     p.add_argument("--json", action="store_true", help="one JSON object per case on stdout")
@@ -51,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         print(msg, file=sys.stderr, flush=True)
 
     if "speed" in args.what:
-        modes = tuple(int(m) for m in args.modes.split(","))
+        modes = tuple(args.modes or (2, 4, 8))
         results = run_speed_bench(config, modes, log)
         if args.json:
             for r in results:
@@ -81,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     if "vertical" in args.what:
         from liftsim_ros.bench.vertical import run_vertical_bench
 
-        n_vert_modes = int(args.modes.split(",")[0]) if args.modes != "2,4,8" else 4
+        n_vert_modes = args.modes[0] if args.modes else 4
         for row in run_vertical_bench(config, n_vert_modes, log=log):
             _print_dict(f"vertical/{row['vertical']}", row, args.json)
     return 0

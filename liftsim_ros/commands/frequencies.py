@@ -7,8 +7,13 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from liftsim_ros.commands.argtypes import bounded_float, bounded_int, existing_path, output_file
+
 if TYPE_CHECKING:
     from liftsim_ros.physics.modes import ResonanceMap
+
+#: the most car positions of a map (the eigen-analysis runs once per position)
+MAX_HEIGHTS = 5000
 
 TITLES = {
     "susp_car": "suspension, car side",
@@ -19,12 +24,17 @@ TITLES = {
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("config", nargs="?", default=None, help="installation YAML (default: the embedded thesis case)")
-    p.add_argument("--heights", type=int, default=237, help="car positions along the travel (default 237)")
-    p.add_argument("--speed", type=float, default=0.0, help="car speed for the moving (gyroscopic) map, m/s")
-    p.add_argument("--modes", type=int, default=None, help="modes per section (default: the case's n_modes)")
-    p.add_argument("--plot", default="resonance_map.png", help="PNG output path ('' for none)")
-    p.add_argument("--band", type=float, default=5.0, help="floors within this distance of a crossing are risky, m")
+    p.add_argument("config", nargs="?", default=None, type=existing_path,
+                   help="installation YAML (default: the embedded thesis case)")
+    p.add_argument("--heights", type=bounded_int(2, MAX_HEIGHTS), default=237,
+                   help=f"car positions along the travel, 2..{MAX_HEIGHTS} (default 237)")
+    p.add_argument("--speed", type=bounded_float(0.0, 25.0, unit="m/s"), default=0.0,
+                   help="car speed for the moving (gyroscopic) map, 0..25 m/s")
+    p.add_argument("--modes", type=bounded_int(1, 32), default=None,
+                   help="modes per section, 1..32 (default: the case's n_modes)")
+    p.add_argument("--plot", type=output_file, default="resonance_map.png", help="PNG output path ('' for none)")
+    p.add_argument("--band", type=bounded_float(0.0, 1000.0, lo_open=True, unit="m"), default=5.0,
+                   help="floors within this distance (> 0 m) of a crossing are risky, m")
     p.add_argument("--json", action="store_true", help="print crossings and car-side curves as JSON")
 
 

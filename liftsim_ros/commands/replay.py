@@ -11,26 +11,31 @@ from __future__ import annotations
 import argparse
 import sys
 
+from liftsim_ros.commands.argtypes import bounded_float, existing_path
+
 NAME = "replay"
 HELP = "play a bag back onto the ROS graph"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("bag", help="bag directory (or one .mcap file)")
-    p.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1.0)")
-    p.add_argument("--start", type=float, default=0.0, metavar="S", help="start this many seconds into the bag")
+    p.add_argument("bag", type=existing_path, help="bag directory (or one .mcap file)")
+    p.add_argument("--rate", type=bounded_float(0.01, 100.0), default=1.0,
+                   help="playback speed factor, 0.01..100 (default 1.0)")
+    p.add_argument("--start", type=bounded_float(0.0, 1e7, unit="s"), default=0.0, metavar="S",
+                   help="start this many seconds into the bag")
     p.add_argument("--loop", action="store_true", help="play again from the start offset, until interrupted")
     p.add_argument("--topics", nargs="+", default=[], metavar="TOPIC", help="only these topics (default all)")
     p.add_argument(
         "--clock",
         nargs="?",
-        type=float,
+        type=bounded_float(0.0, 1000.0, lo_open=True, unit="Hz"),
         const=100.0,
         default=0.0,
         metavar="HZ",
         help="publish the bag time on /clock (default 100 Hz when given) for use_sim_time nodes",
     )
-    p.add_argument("--delay", type=float, default=0.5, metavar="S", help="wait for discovery first (default 0.5 s)")
+    p.add_argument("--delay", type=bounded_float(0.0, 60.0, unit="s"), default=0.5, metavar="S",
+                   help="wait for discovery first, 0..60 s (default 0.5 s)")
 
 
 def run(args: argparse.Namespace) -> int:

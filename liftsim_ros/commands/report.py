@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from liftsim_ros.commands.argtypes import existing_path
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("bag", help="bag directory (or one .mcap file)")
+    p.add_argument("bag", type=existing_path, help="bag directory (or one .mcap file)")
     p.add_argument("--out", default=None, help="directory for the PNGs (default <bag>/report)")
 
 

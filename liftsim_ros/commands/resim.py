@@ -11,20 +11,27 @@ from __future__ import annotations
 import argparse
 import sys
 
+from liftsim_ros.commands.argtypes import existing_path, new_path
+from liftsim_ros.commands.simulate import DURATION, MAX_DURATION_S, MAX_MODES, MAX_RATE_HZ, MODES, RATE
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("bag", help="recorded bag directory (or one .mcap file)")
+    p.add_argument("bag", type=existing_path, help="recorded bag directory (or one .mcap file)")
     p.add_argument(
         "--config",
         default=None,
+        type=existing_path,
         help="lift case for the new twin (default: the case stored in the bag, else the embedded one)",
     )
-    p.add_argument("--out", default=None, help="bag directory to create (default bags/resim-<YYYYmmdd-HHMMSS>)")
+    p.add_argument("--out", type=new_path, default=None,
+                   help="bag directory to create (default bags/resim-<YYYYmmdd-HHMMSS>)")
     p.add_argument(
-        "--duration", type=float, default=None, help="stop after this many sim seconds (default: the bag's end)"
+        "--duration", type=DURATION, default=None,
+        help=f"stop after this many sim seconds, at most {MAX_DURATION_S:g} (default: the bag's end)"
     )
-    p.add_argument("--modes", type=int, default=None, help="Galerkin modes per section (default: the case's n_modes)")
-    p.add_argument("--rate", type=float, default=100.0, help="twin output rate, Hz (default 100)")
+    p.add_argument("--modes", type=MODES, default=None,
+                   help=f"Galerkin modes per section, 1..{MAX_MODES} (default: the case's n_modes)")
+    p.add_argument("--rate", type=RATE, default=100.0, help=f"twin output rate, 1..{MAX_RATE_HZ:g} Hz (default 100)")
     p.add_argument("--no-forecast", action="store_true", help="do not forecast the recorded plans")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 

@@ -12,35 +12,53 @@ import sys
 import time
 from pathlib import Path
 
+from liftsim_ros.commands.argtypes import bounded_float, bounded_int, existing_path, new_path
+
+#: longest batch run, sim s, and highest output rate, Hz: the bounds that keep a command finite
+MAX_DURATION_S = 3600.0
+MAX_RATE_HZ = 2000.0
+#: Galerkin modes per section a batch run takes
+MAX_MODES = 16
+DURATION = bounded_float(0.0, MAX_DURATION_S, lo_open=True, unit="s")
+RATE = bounded_float(1.0, MAX_RATE_HZ, unit="Hz")
+MODES = bounded_int(1, MAX_MODES)
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "config",
         nargs="?",
         default=None,
+        type=existing_path,
         help="lift case or vertical-model YAML (default: the embedded thesis high-rise case)",
     )
-    p.add_argument("--out", default=None, help="bag directory to create (default bags/sim-<YYYYmmdd-HHMMSS>)")
+    p.add_argument("--out", type=new_path, default=None,
+                   help="bag directory to create (default bags/sim-<YYYYmmdd-HHMMSS>)")
     p.add_argument(
         "--duration",
-        type=float,
+        type=DURATION,
         default=None,
-        help="sim seconds (default: the case's duration_s, else the trip's end + 10 s; parked car 60 s)",
+        help=f"sim seconds, at most {MAX_DURATION_S:g} (default: the case's duration_s, else the trip's end "
+        "+ 10 s; parked car 60 s)",
     )
-    p.add_argument("--modes", type=int, default=None, help="Galerkin modes per section (default: the case's n_modes)")
+    p.add_argument("--modes", type=MODES, default=None,
+                   help=f"Galerkin modes per section, 1..{MAX_MODES} (default: the case's n_modes)")
     p.add_argument(
         "--rate",
-        type=float,
+        type=RATE,
         default=None,
-        help="rate of /clock, /drive/state, modal state and car IMU, Hz (default 100 as the contract; "
-        "vertical model 500, since ISO 18738-1 weighting needs > 200 Hz)",
+        help=f"rate of /clock, /drive/state, modal state and car IMU, 1..{MAX_RATE_HZ:g} Hz (default 100 as the "
+        "contract; vertical model 500, since ISO 18738-1 weighting needs > 200 Hz)",
     )
     p.add_argument("--no-forecast", action="store_true", help="do not run the forecast on the plan")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     g = p.add_argument_group("vertical-model trip (config with vertical_model)")
-    g.add_argument("--speed", type=float, default=1.0, help="rated speed, m/s (default 1.0)")
-    g.add_argument("--accel", type=float, default=0.8, help="acceleration limit, m/s^2 (default 0.8)")
-    g.add_argument("--jerk", type=float, default=1.0, help="jerk limit, m/s^3 (default 1.0)")
+    g.add_argument("--speed", type=bounded_float(0.0, 25.0, lo_open=True, unit="m/s"), default=1.0,
+                   help="rated speed, (0, 25] m/s (default 1.0)")
+    g.add_argument("--accel", type=bounded_float(0.0, 5.0, lo_open=True, unit="m/s^2"), default=0.8,
+                   help="acceleration limit, (0, 5] m/s^2 (default 0.8)")
+    g.add_argument("--jerk", type=bounded_float(0.0, 20.0, lo_open=True, unit="m/s^3"), default=1.0,
+                   help="jerk limit, (0, 20] m/s^3 (default 1.0)")
 
 
 def default_out(prefix: str) -> str:
@@ -83,8 +101,8 @@ def load_case_with_modes(path: str, modes: int | None) -> object:
 
     case = load_lift_case(path)
     if modes is not None:
-        if modes < 1 or modes > 16:
-            raise ConfigError("--modes", modes, "must be an integer in [1, 16]")
+        if modes < 1 or modes > MAX_MODES:
+            raise ConfigError("--modes", modes, f"must be an integer in [1, {MAX_MODES}]")
         case = case.with_options(n_modes=modes)
     return case
 

@@ -715,6 +715,7 @@ def read_yaml(path: str | Path, max_bytes: int = MAX_CONFIG_BYTES) -> Any:
     a binary file is refused), valid YAML, no duplicate key in any mapping.
     """
     p = Path(path)
+    source = str(p)
     try:
         with p.open("rb") as f:
             data = f.read(max_bytes + 1)
@@ -749,7 +750,6 @@ def read_yaml(path: str | Path, max_bytes: int = MAX_CONFIG_BYTES) -> Any:
             f"binary content: control character at column {col}; a config file is YAML text", source,
         )
     try:
-    source = str(p)
         return yaml.load(text, Loader=_StrictLoader)  # a SafeLoader subclass
     except _YamlRuleError as exc:
         raise ConfigError(f"line {exc.line}", exc.value, exc.rule, source) from None

@@ -927,10 +927,9 @@ def vertical_params_from_mapping(data: Mapping[str, Any]) -> VerticalParams:
 
 def load_vertical_params(path: str | Path) -> VerticalParams:
     """Read a YAML file whose top-level key ``vertical_model`` holds the sections."""
-    import yaml
+    from liftsim_ros.physics.config import read_yaml
 
-    text = Path(path).read_text(encoding="utf-8")
-    doc = yaml.safe_load(text)
+    doc = read_yaml(path)  # strict: UTF-8 text, no duplicate keys; errors name the file and line
     if not isinstance(doc, Mapping) or "vertical_model" not in doc:
         raise ConfigError("vertical_model", None, f"{path}: top-level key 'vertical_model' is required")
     return vertical_params_from_mapping(doc["vertical_model"])
