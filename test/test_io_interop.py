@@ -1,7 +1,10 @@
 """Interoperability: our bags read by rosbags and by mcap-ros2-support, theirs read by us.
 
 Every decoded field is compared with the rclpy message that was serialised, after turning
-each library's message objects into plain nested dicts and lists.
+each library's message objects into plain nested dicts and lists. Readers are used through
+their public, strict APIs only (rosbags' ``AnyReader.deserialize`` / ``deserialize_cdr``
+refuse a payload whose length is not the message's serialized size); a batch bag
+(``liftsim simulate``) and a live recording (the recorder node on DDS) are read the same way.
 """
 
 from __future__ import annotations
@@ -61,21 +64,6 @@ def to_plain(value: Any) -> Any:
     return value
 
 
-def rosbags_deserialize(typestore: Any, raw: bytes, type_name: str) -> Any:
-    """rosbags' CDR decoder, tolerating trailing bytes after the message.
-
-    ``typestore.deserialize_cdr`` refuses more than 3 trailing bytes, but rclpy's
-    ``serialize_message`` (Fast-CDR's size estimate) returns a buffer 4 bytes too long per
-    empty float64 sequence, e.g. for JointTrajectoryPoint's empty ``accelerations``; the bag
-    keeps those bytes exactly as rclpy produced them, so decode without that check.
-    """
-    msgdef = typestore.get_msgdef(type_name)
-    assert raw[:4] == b"\x00\x01\x00\x00"  # little-endian plain CDR
-    message, consumed = msgdef.deserialize_cdr_le(raw[4:], 0, msgdef.cls, typestore)
-    assert 4 + consumed <= len(raw)
-    return message
-
-
 @pytest.fixture(scope="module")
 def our_bag(tmp_path_factory) -> tuple[Path, list[tuple[str, Any, int]]]:
     path = tmp_path_factory.mktemp("interop") / "ours"
@@ -127,7 +115,7 @@ def test_rosbags_reads_metadata_and_every_field(our_bag):
         # the schemas stored in the MCAP files are what rosbags builds its types from
         for conn in reader.connections:
             typestore.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
-        got = [(conn.topic, rosbags_deserialize(typestore, raw, conn.msgtype), t) for conn, t, raw in reader.messages()]
+        got = [(conn.topic, typestore.deserialize_cdr(raw, conn.msgtype), t) for conn, t, raw in reader.messages()]
     # rosbags hashes the types it parsed from our schema text: same RIHS01 as rosidl's
     for type_name, _, _ in SAMPLE_TOPICS.values():
         assert typestore.hash_rihs01(type_name) == type_description_hash(type_name)
@@ -217,3 +205,176 @@ def test_our_reader_reads_a_rosbags_written_bag(tmp_path: Path):
     assert info.message_count == 30
     assert info.offered_qos_profiles == (QosProfile(depth=7, reliability="best_effort"),)
     assert [to_plain(deserialize(m.data, m.type_name)) for m in got] == [to_plain(m) for m in ours]
+
+
+# -- bytes as on the wire ----------------------------------------------------------------------
+
+
+def test_our_cdr_is_rosbags_serialization_byte_for_byte():
+    """An independent CDR encoder (rosbags') gives the same bytes as ours for every sample
+    message, including JointState / JointTrajectoryPoint with empty float64 sequences."""
+    typestore = get_typestore(getattr(Stores, "ROS2_KILTED", Stores.LATEST))
+    for topic, msg, _ in sample_messages(DURATION_NS):
+        type_name = SAMPLE_TOPICS[topic][0]
+        ours = serialize(msg)
+        theirs = typestore.serialize_cdr(typestore.deserialize_cdr(ours, type_name), type_name)
+        assert ours == bytes(theirs), topic
+
+
+def test_tf_message_decodes_strictly_with_the_vendored_schema():
+    from liftsim_ros.tf import FrameGeometry, TfTracker
+
+    typestore = get_typestore(Stores.EMPTY)
+    definition = message_definition("tf2_msgs/msg/TFMessage")
+    typestore.register(get_types_from_msg(definition.text, "tf2_msgs/msg/TFMessage"))
+    assert typestore.hash_rihs01("tf2_msgs/msg/TFMessage") == type_description_hash("tf2_msgs/msg/TFMessage")
+    geo = FrameGeometry(machine_room_height_m=300.0, travel_m=236.0, cw_offset_m=3.0)
+    (static_topic, static), (dyn_topic, dyn) = TfTracker(geo).on_drive(5_250_000_001, 84.0)
+    assert (static_topic, dyn_topic) == ("/tf_static", "/tf")
+    frames = typestore.deserialize_cdr(dyn, "tf2_msgs/msg/TFMessage").transforms
+    assert [(f.header.frame_id, f.child_frame_id) for f in frames] == [
+        ("hoistway", "car"), ("hoistway", "counterweight"), ("building", "machine_room"),
+    ]  # fmt: skip
+    assert frames[0].transform.translation.z == 84.0
+    assert frames[1].transform.translation.z == 236.0 - 84.0 + 3.0
+    assert (frames[0].header.stamp.sec, frames[0].header.stamp.nanosec) == (5, 250_000_001)
+    assert bytes(typestore.serialize_cdr(typestore.deserialize_cdr(static, "tf2_msgs/msg/TFMessage"),
+                                         "tf2_msgs/msg/TFMessage")) == static  # fmt: skip
+
+
+def _strict_read_everything(path: Path) -> dict[str, list[Any]]:
+    """Every message of a bag through rosbags' AnyReader (strict) and mcap-ros2-support's
+    decoder, checked against each other field by field; returns the rosbags objects per topic."""
+    from rosbags.highlevel import AnyReader
+
+    by_topic: dict[str, list[Any]] = {}
+    with AnyReader([path]) as reader:
+        for conn, _, raw in reader.messages():
+            by_topic.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    decoded: dict[str, list[Any]] = {}
+    for f in sorted(path.glob("*.mcap")):
+        with f.open("rb") as stream:
+            for _, channel, _, msg in make_reader(stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+                decoded.setdefault(channel.topic, []).append(to_plain(msg))
+    assert set(decoded) == set(by_topic)
+    for topic, msgs in by_topic.items():
+        assert [to_plain(x) for x in msgs] == decoded[topic], topic
+    return by_topic
+
+
+def _check_rosbag2_metadata(path: Path, counts: dict[str, int]) -> None:
+    """metadata.yaml as rosbag2 writes it: version, storage, per-topic type/format/QoS/count."""
+    import yaml
+
+    info = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["storage_identifier"] == "mcap"
+    assert info["version"] >= 8
+    assert info["message_count"] == sum(counts.values())
+    assert info["relative_file_paths"] and all((path / p).is_file() for p in info["relative_file_paths"])
+    meta = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
+    assert {n: t["message_count"] for n, t in meta.items()} == counts
+    for t in meta.values():
+        md = t["topic_metadata"]
+        assert md["serialization_format"] == "cdr"
+        assert md["type_description_hash"].startswith("RIHS01_")
+        qos = yaml.safe_load(md["offered_qos_profiles"]) if isinstance(md["offered_qos_profiles"], str) else md[
+            "offered_qos_profiles"]  # fmt: skip
+        assert qos and all("reliability" in q and "durability" in q for q in qos)
+
+
+def test_batch_bag_reads_strictly_in_every_reader(tmp_path: Path):
+    import contextlib
+    import io as _io
+
+    from liftsim_ros.cli import main
+
+    out = tmp_path / "sim"
+    case = Path(__file__).resolve().parent.parent / "config" / "highrise.yaml"
+    with contextlib.redirect_stdout(_io.StringIO()):
+        assert main(["simulate", str(case), "--out", str(out), "--modes", "2", "--duration", "1", "--quiet"]) == 0
+    msgs = _strict_read_everything(out)
+    # the topics whose rclpy buffers were too long (empty float64 sequences) are all there
+    for topic in ("/twin/rope/modal_state", "/twin/rope/envelope", "/twin/rope/frequencies", "/twin/forecast",
+                  "/building/sway/estimate", "/drive/state", "/drive/plan", "/tf", "/tf_static"):  # fmt: skip
+        assert msgs.get(topic), topic
+    assert len(msgs["/tf"]) == len(msgs["/drive/state"]) and len(msgs["/tf_static"]) == 1
+    heights = [d.points[0].positions[0] for d in msgs["/drive/state"]]
+    assert [t.transforms[0].transform.translation.z for t in msgs["/tf"]] == heights
+    with BagReader(out) as reader:
+        counts = {name: t.message_count for name, t in reader.topics.items()}
+    assert counts == {t: len(v) for t, v in msgs.items()}
+    _check_rosbag2_metadata(out, counts)
+
+
+def test_live_recording_reads_strictly_and_has_tf(tmp_path: Path):
+    """The recorder on DDS: the wire bytes equal io.cdr.serialize's, rosbags reads them
+    strictly, and /tf follows the recorded /drive/state and /building/sway/state."""
+    import threading
+    import time
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from liftsim_ros.io import messages as m
+    from liftsim_ros.nodes import ros_env
+    from liftsim_ros.nodes.recorder import start_recorder
+
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=100 + (os.getpid() + 12) % 100)
+    executor = SingleThreadedExecutor(context=ctx)
+    node = Node("interop_probe", context=ctx)
+    executor.add_node(node)
+    stop = threading.Event()
+    thread = threading.Thread(target=lambda: [executor.spin_once(0.02) for _ in iter(stop.is_set, True)], daemon=True)
+    thread.start()
+    topics = ("/drive/state", "/building/sway/state", "/twin/rope/frequencies")
+    wire: dict[str, list[bytes]] = {t: [] for t in topics}
+    pubs = {t: node.create_publisher(ros_env.msg_type(t), t, ros_env.topic_qos(t)) for t in topics}
+    for t in topics:
+        node.create_subscription(ros_env.msg_type(t), t, lambda b, t=t: wire[t].append(bytes(b)),
+                                 ros_env.topic_qos(t), raw=True)  # fmt: skip
+    out = tmp_path / "live"
+    rec = start_recorder(executor, output=out, topics=list(topics), discovery_period_s=0.1)
+    sent: dict[str, list[Any]] = {t: [] for t in topics}
+    try:
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and (len(rec.recorded_topics) < 3 or any(
+                p.get_subscription_count() < 2 for p in pubs.values())):  # fmt: skip
+            time.sleep(0.05)
+        for k in range(20):
+            t_ns = 1_000_000_000 + k * 10_000_000
+            msgs = {
+                "/drive/state": m.drive_state_msg(t_ns, (2.0 * k, 1.0, 0.5, 0.0)),
+                "/building/sway/state": m.sway_state_msg(t_ns, np.array([[0.01 * k, 0.0, 0.0], [-0.02 * k, 0.0, 0.0]])),
+                "/twin/rope/frequencies": m.named_vector_msg(t_ns, "", ["susp_car/in_plane/f1_hz"], [0.3]),
+            }
+            for t in ("/building/sway/state", "/drive/state", "/twin/rope/frequencies"):
+                pubs[t].publish(msgs[t])
+                sent[t].append(msgs[t])
+            time.sleep(0.01)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and (rec.stats().written < 60 + 21 or sum(map(len, wire.values())) < 60):
+            time.sleep(0.05)
+    finally:
+        executor.remove_node(rec)
+        rec.finish()
+        rec.destroy_node()
+        stop.set()
+        thread.join(5)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    for t in topics:
+        assert wire[t] == [serialize(x) for x in sent[t]], t  # our encoding is the wire's
+    msgs = _strict_read_everything(out)
+    assert len(msgs["/drive/state"]) == 20 and len(msgs["/tf"]) == 20 and len(msgs["/tf_static"]) == 1
+    car = [tf.transforms[0].transform.translation.z for tf in msgs["/tf"]]
+    assert car == [2.0 * k for k in range(20)]
+    sway_x = [tf.transforms[2].transform.translation.x for tf in msgs["/tf"]]
+    assert sway_x == [0.01 * k for k in range(20)]  # each drive state after its sway sample
+    with BagReader(out) as reader:
+        counts = {name: t.message_count for name, t in reader.topics.items()}
+    _check_rosbag2_metadata(out, counts)

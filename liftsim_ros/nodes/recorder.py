@@ -76,6 +76,8 @@ DEFAULTS: dict[str, Any] = {
     "flush_period_s": 1.0,
     "discovery_period_s": 1.0,
     "diagnostics_period_s": 1.0,
+    "tf": True,
+    "case": "",
 }
 
 
@@ -198,6 +200,12 @@ class Recorder(Node):
             max_file_duration_ns=round(float(p["max_bag_duration_s"]) * 1e9),
             custom_data={"recorder": "liftsim_ros.nodes.recorder"},
         )
+        self._tf: Any = None
+        if bool(p["tf"]):
+            from liftsim_ros.physics.config import default_case_path, load_lift_case
+            from liftsim_ros.tf import TfTracker
+
+            self._tf = TfTracker.for_case(load_lift_case(str(p["case"]) or default_case_path()))
         self.output = Path(p["output"] or default_output())
         self.writer = BagWriter(self.output, options)
         self.recording = Recording(
@@ -285,6 +293,8 @@ class Recorder(Node):
         holder: list[Any] = []
         clock = self.get_clock()
         offer = self.recording.offer
+        if self._tf is not None and name in ("/drive/state", "/building/sway/state"):
+            offer = self._tf_offer(offer)
 
         def on_message(data: bytes, info: MessageInfo) -> None:
             offer(
@@ -313,6 +323,27 @@ class Recorder(Node):
         holder.append(self.create_subscription(msg_type, name, on_message, qos_to_rclpy(request), raw=True))
         self._topic_subs[name] = holder[0]
         self.get_logger().info(f"recording {name} [{type_name}] {request.reliability}, {request.durability}")
+
+    def _tf_offer(self, offer: Callable[..., bool]) -> Callable[..., bool]:
+        """``offer`` that also offers the TF messages the drive / sway message implies."""
+        from liftsim_ros.tf import tf_topics
+
+        tracker = self._tf
+        lock = threading.Lock()
+
+        def tf_offer(topic: str, data: bytes, log_ns: int, pub_ns: int, seq: int = 0) -> bool:
+            ok = offer(topic, data, log_ns, pub_ns, seq)
+            with lock:
+                items = tracker.feed(topic, data)
+            for tf_topic, tf_data in items:
+                if tf_topic not in self.recording.topic_names:
+                    q = tf_topics()[tf_topic]
+                    offered = QosProfile(depth=q.depth, reliability=q.reliability, durability=q.durability)
+                    self.recording.add_topic(tf_topic, "tf2_msgs/msg/TFMessage", (offered,))
+                offer(tf_topic, tf_data, log_ns, pub_ns, seq)
+            return ok
+
+        return tf_offer
 
     # -- status and end ----------------------------------------------------------------------
 
