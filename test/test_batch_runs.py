@@ -25,7 +25,7 @@ DURATION = "10"
 GRAPH_TOPICS = (
     "/clock", "/building/sway/displacement", "/building/sway/state", "/building/sway/estimate", "/drive/state",
     "/drive/plan", "/twin/rope/modal_state", "/twin/car/imu", "/twin/rope/envelope", "/twin/rope/frequencies",
-    "/twin/rope/markers", "/twin/forecast", "/diagnostics",
+    "/twin/rope/markers", "/twin/forecast", "/diagnostics", "/tf", "/tf_static",
 )  # fmt: skip
 INPUTS = ("/clock", "/building/sway/displacement", "/building/sway/state", "/building/sway/estimate",
           "/drive/state", "/drive/plan")  # fmt: skip
@@ -96,6 +96,8 @@ def test_bag_has_every_graph_topic_with_contract_types_and_sim_stamps(sim_bag: t
             assert msg.log_time_ns >= prev_log
             prev_log = msg.log_time_ns
             assert 0 < msg.log_time_ns <= end_ns
+            if msg.topic in ("/tf", "/tf_static"):  # no tf2_msgs Python class here: test_io_interop reads them
+                continue
             obj = cdr.deserialize(msg.data, msg.type_name)
             if msg.topic == "/clock":
                 assert m.time_to_ns(obj.clock) == msg.log_time_ns
@@ -125,8 +127,7 @@ def test_rosbags_reads_the_bag(sim_bag: tuple[Path, Path, str]) -> None:
             if conn.topic in seen:
                 continue
             seen.add(conn.topic)
-            msgdef = store.get_msgdef(conn.msgtype)
-            msgdef.deserialize_cdr_le(raw[4:], 0, msgdef.cls, store)
+            store.deserialize_cdr(raw, conn.msgtype)  # strict: the payload is exactly the message
         assert seen == set(GRAPH_TOPICS)
         assert reader.duration > 0
 
