@@ -145,43 +145,142 @@ def test_garbage_after_the_magic_names_offset_eight(tmp_path: Path):
         BagReader(path)
 
 
-def test_corrupt_chunk_bytes_name_the_file_and_the_chunk_offset(tmp_path: Path):
-    bag_dir = tmp_path / "flipped"
-    _write_clock_bag(bag_dir, 500)
-    path = bag_dir / "flipped_0.mcap"
+def _chunk_indexes(path: Path) -> list:
     with path.open("rb") as f:
         summary = make_reader(f).get_summary()
     assert summary is not None
-    victim = sorted(summary.chunk_indexes, key=lambda ci: ci.chunk_start_offset)[2]
+    return sorted(summary.chunk_indexes, key=lambda ci: ci.chunk_start_offset)
+
+
+def _flip(path: Path, offset: int) -> None:
     raw = bytearray(path.read_bytes())
-    middle = victim.chunk_start_offset + victim.chunk_length // 2
-    raw[middle : middle + 16] = b"\xa5" * 16
+    raw[offset] ^= 0xFF
     path.write_bytes(bytes(raw))
-    with BagReader(bag_dir) as reader:  # the summary is intact, so opening succeeds
-        with pytest.raises(
-            BagError,
-            match=rf"flipped_0\.mcap: byte offset {victim.chunk_start_offset}: chunk cannot be",
-        ):
-            list(reader.messages())
 
 
-def test_corrupt_chunk_in_a_file_without_summary_is_an_error_not_a_silent_gap(tmp_path: Path):
+def _in_chunk(ci) -> list[int]:
+    """Indices of the clock messages (1 ms apart from t = 0) a chunk holds."""
+    return list(range(ci.message_start_time // MS, ci.message_end_time // MS + 1))
+
+
+@pytest.mark.parametrize("compression", ["zstd", "none"])
+def test_one_flipped_byte_loses_only_its_chunk(tmp_path: Path, compression: str):
+    bag_dir = tmp_path / "flipped"
+    with BagWriter(bag_dir, WriterOptions(chunk_size_bytes=1024, compression=compression)) as bag:
+        bag.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+        for i in range(500):
+            bag.write("/clock", _clock_cdr(i), i * MS)
+    path = bag_dir / "flipped_0.mcap"
+    chunks = _chunk_indexes(path)
+    assert len(chunks) >= 5
+    victim = chunks[2]
+    # one byte in the middle of the chunk's (compressed) records: zstd or the CRC must catch it
+    _flip(path, victim.chunk_start_offset + victim.chunk_length // 2)
+    lost = _in_chunk(victim)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BagRecoveryWarning)  # opening (the summary is intact) warns nothing
+        reader = BagReader(bag_dir)
+    with reader, pytest.warns(BagRecoveryWarning) as record:
+        got = list(reader.messages())
+        assert reader.message_count == 500 - len(lost)
+        assert reader.topics["/clock"].message_count == 500 - len(lost)
+        ((_, damaged),) = reader.damaged_chunks
+    message = str(record[0].message)
+    assert f"flipped_0.mcap: chunk at byte offset {victim.chunk_start_offset} is damaged" in message
+    assert f"its {len(lost)} messages are lost; the other chunks are read" in message
+    assert (damaged.offset, damaged.message_count) == (victim.chunk_start_offset, len(lost))
+    kept = [i for i in range(500) if i not in lost]
+    assert [m.data for m in got] == [_clock_cdr(i) for i in kept]
+
+
+def test_replay_continues_past_a_damaged_chunk(tmp_path: Path):
+    """The player's schedule over a bag with a damaged chunk plays every other message, in order."""
+    from liftsim_ros.io.playback import PlaybackOptions, PlaybackSchedule
+
+    bag_dir = tmp_path / "replayed"
+    _write_clock_bag(bag_dir, 400)
+    path = bag_dir / "replayed_0.mcap"
+    chunks = _chunk_indexes(path)
+    victim = chunks[1]
+    _flip(path, victim.chunk_start_offset + victim.chunk_length // 2)
+    lost = set(_in_chunk(victim))
+    with BagReader(bag_dir) as reader, pytest.warns(BagRecoveryWarning, match=f"offset {victim.chunk_start_offset}"):
+        assert reader.start_time_ns is not None and reader.end_time_ns is not None
+        schedule = PlaybackSchedule(
+            lambda topics, start: reader.messages(topics, start_ns=start),
+            reader.start_time_ns,
+            reader.end_time_ns,
+            PlaybackOptions(),
+        )
+        schedule.start(0)
+        played = schedule.due(10**15)
+    assert schedule.finished
+    assert [m.data for m in played] == [_clock_cdr(i) for i in range(400) if i not in lost]
+    assert max(_in_chunk(chunks[-1])) == 399 and played[-1].data == _clock_cdr(399)  # past the damage
+
+
+def test_damaged_chunk_in_a_file_without_summary_is_skipped_with_its_count(tmp_path: Path):
     bag_dir = tmp_path / "both"
     _write_clock_bag(bag_dir, 500)
     path = bag_dir / "both_0.mcap"
-    with path.open("rb") as f:
-        summary = make_reader(f).get_summary()
-    assert summary is not None
-    first = min(summary.chunk_indexes, key=lambda ci: ci.chunk_start_offset)
+    chunks = _chunk_indexes(path)
+    victim = chunks[3]  # not the first: that one holds the Channel record (see the next test)
+    _flip(path, victim.chunk_start_offset + victim.chunk_length // 2)
     raw = bytearray(path.read_bytes())
-    middle = first.chunk_start_offset + first.chunk_length // 2
-    raw[middle : middle + 16] = b"\x5a" * 16
+    raw[-8:] = b"\x00" * 8  # no usable summary: the file is scanned
+    path.write_bytes(bytes(raw))
+    lost = _in_chunk(victim)
+    with pytest.warns(BagRecoveryWarning) as record:
+        reader = BagReader(path)
+    texts = [str(r.message) for r in record]
+    assert any(
+        f"chunk at byte offset {victim.chunk_start_offset} is damaged" in t
+        and f"its {len(lost)} messages are lost" in t
+        for t in texts
+    ), texts
+    assert any(f"recovered {500 - len(lost)} messages in {len(chunks) - 1} chunks" in t for t in texts), texts
+    with reader:
+        assert [m.data for m in reader.messages()] == [_clock_cdr(i) for i in range(500) if i not in lost]
+
+
+def test_damaged_first_chunk_without_summary_orphans_are_counted_not_fatal(tmp_path: Path):
+    """Without a summary the Channel record lives in the first chunk: if that chunk is damaged
+    the later messages cannot be named; they are skipped with a warning, nothing raises."""
+    bag_dir = tmp_path / "first"
+    _write_clock_bag(bag_dir, 300)
+    path = bag_dir / "first_0.mcap"
+    chunks = _chunk_indexes(path)
+    first = chunks[0]
+    _flip(path, first.chunk_start_offset + first.chunk_length // 2)
+    raw = bytearray(path.read_bytes())
     raw[-8:] = b"\x00" * 8
     path.write_bytes(bytes(raw))
+    kept = 300 - len(_in_chunk(first))
+    with pytest.warns(BagRecoveryWarning) as record:
+        reader = BagReader(path)
+    texts = " | ".join(str(r.message) for r in record)
+    assert f"offset {first.chunk_start_offset} is damaged" in texts
+    assert f"recovered 0 messages in {len(chunks) - 1} chunks by a linear scan ({kept} more on channels [1]" in texts
+    assert "complete apart from 1 damaged chunk(s)" in texts
+    with reader, pytest.warns(BagRecoveryWarning, match="its Channel record was in a damaged chunk"):
+        assert list(reader.messages()) == []
+    assert reader._files[0].orphaned_messages[1] == kept
+
+
+def test_metadata_count_that_disagrees_with_the_files_is_a_warning(tmp_path: Path):
+    bag_dir = tmp_path / "counts"
+    _write_clock_bag(bag_dir, 120)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BagRecoveryWarning)
-        with pytest.raises(BagError, match=rf"both_0\.mcap: byte offset {first.chunk_start_offset}"):
-            BagReader(path)
+        warnings.simplefilter("error", BagRecoveryWarning)
+        BagReader(bag_dir).close()  # a consistent bag warns nothing
+    meta = bag_dir / "metadata.yaml"
+    text = meta.read_text()
+    assert text.count("message_count: 120") >= 2
+    meta.write_text(text.replace("message_count: 120", "message_count: 150"))
+    with pytest.warns(BagRecoveryWarning, match=r"metadata\.yaml: message_count = 150, but the files hold 120"):
+        reader = BagReader(bag_dir)
+    with reader:
+        assert len(list(reader.messages())) == 120
 
 
 def test_missing_bag_and_bad_metadata_are_reported(tmp_path: Path):

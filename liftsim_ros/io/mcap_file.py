@@ -1,6 +1,11 @@
 """Read one MCAP file: from its summary when it has one, else by a linear scan that recovers
 every complete chunk of a recording that was killed before it could write its summary.
 
+A chunk that cannot be decoded (CRC mismatch, bad compression, a bad record inside, a
+damaged record header) loses only itself: it is skipped with a :class:`BagRecoveryWarning`
+naming its byte offset and how many messages it held (from its message indexes, which
+lie outside the chunk), and every other chunk is read. ``damaged_chunks`` lists them.
+
 Byte offsets in errors and warnings count from the start of the file. Records are parsed
 with the mcap package's record classes; the framing (opcode, length) is checked here so a
 truncated or corrupt file is reported with the offset of the first bad record.
@@ -25,6 +30,7 @@ from mcap.records import (
     ChunkIndex,
     Header,
     Message,
+    MessageIndex,
     Metadata,
     MetadataIndex,
     Schema,
@@ -44,7 +50,17 @@ MessageTuple = tuple[Channel, "Schema | None", Message]
 
 
 class BagRecoveryWarning(UserWarning):
-    """A file had no usable summary and was read by a linear scan; data may have been lost."""
+    """Data was lost or may be missing: a file had no usable summary and was read by a linear
+    scan, a damaged chunk was skipped, or ``metadata.yaml`` disagrees with the files."""
+
+
+@dataclass(frozen=True)
+class DamagedChunk:
+    """A chunk that was skipped: where it starts, the messages it held (None: unknown), why."""
+
+    offset: int
+    message_count: int | None
+    reason: str
 
 
 def _opcode_name(opcode: int) -> str:
@@ -62,6 +78,7 @@ class _DataRef:
     start_ns: int
     end_ns: int
     channel_ids: frozenset[int] | None  # None: unknown (no message index)
+    message_index_offsets: tuple[tuple[int, int], ...] = ()  # (channel id, MessageIndex offset)
 
 
 class McapFile:
@@ -75,6 +92,8 @@ class McapFile:
         metadata_records: every Metadata record (name and key/value map).
         recovered: True if no usable summary was found and the file was read by a scan.
         lost_bytes: bytes at the end of the file that held no complete record.
+        damaged_chunks: chunks skipped because they cannot be decoded (found at open by a
+            scan, or while reading messages when the summary was used).
 
     Raises:
         BagError: not an MCAP file, or a record that is complete but cannot be decoded;
@@ -95,6 +114,8 @@ class McapFile:
             self.metadata_records: list[Metadata] = []
             self.recovered = False
             self.lost_bytes = 0
+            self.damaged_chunks: list[DamagedChunk] = []
+            self.orphaned_messages: dict[int, int] = {}  # channel id -> messages skipped (no Channel record)
             self._refs: list[_DataRef] = []
             self.header, self._data_start = self._read_header()
             problem = self._read_summary()
@@ -146,13 +167,19 @@ class McapFile:
             if index >= 0:
                 yield item
                 continue
-            for i, record in enumerate(self._load_data(item)):
+            records = self._load_data(item)
+            if records is None:  # damaged: skipped and reported
+                continue
+            for i, record in enumerate(records):
                 if isinstance(record, Schema):
                     self.schemas.setdefault(record.id, record)
                 elif isinstance(record, Channel):
                     self.channels.setdefault(record.id, record)
                 elif isinstance(record, Message):
                     channel = self.channels.get(record.channel_id)
+                    if channel is None and self.damaged_chunks:  # declared in a damaged chunk
+                        self._orphan(record.channel_id)
+                        continue
                     if channel is None:
                         raise BagError(
                             f"{self.path}: byte offset {offset}: message on channel "
@@ -268,6 +295,7 @@ class McapFile:
                 ci.message_start_time,
                 ci.message_end_time,
                 frozenset(ci.message_index_offsets) if ci.message_index_offsets else None,
+                tuple(sorted(ci.message_index_offsets.items())),
             )
             for ci in chunk_indexes
         ]
@@ -288,6 +316,15 @@ class McapFile:
         complete = False
         stop_reason = ""
         chunks = 0
+        # a damaged chunk whose message indexes (after it) are being counted:
+        # [offset, reason, messages, True (all indexes read) / False (one unreadable) / None (none seen)]
+        pending: list[Any] = []
+
+        def settle() -> None:
+            if pending:
+                self._report_damaged(pending[0], pending[2] if pending[3] is True else None, pending[1])
+                pending.clear()
+
         while True:
             if offset >= self.size:
                 stop_reason = "the file ends without a DataEnd record"
@@ -301,9 +338,21 @@ class McapFile:
                 stop_reason = f"an incomplete {_opcode_name(opcode)} record ({length} bytes)"
                 break
             body = self._stream.read(length)
+            if opcode == Opcode.MESSAGE_INDEX and pending:
+                try:
+                    pending[2] += len(MessageIndex.read(ReadDataStream(BytesIO(body))).records)
+                    pending[3] = pending[3] is not False
+                except Exception:  # a damaged index: the count is unknown
+                    pending[3] = False
+                offset += _RECORD_HEAD.size + length
+                continue
+            settle()
             if opcode == Opcode.CHUNK:
-                self._scan_chunk(offset, body)
-                chunks += 1
+                why = self._scan_chunk(offset, body)
+                if why is not None:
+                    pending[:] = [offset, why, 0, None]
+                else:
+                    chunks += 1
             elif opcode == Opcode.MESSAGE:
                 msg = self._parse(offset, opcode, body, Message.read)
                 self._count(offset, msg.log_time, msg.log_time, [msg])
@@ -319,12 +368,23 @@ class McapFile:
                 complete = True
                 break
             offset += _RECORD_HEAD.size + length
+        settle()
+        orphans = {cid: n for cid, n in self.channel_message_counts.items() if cid not in self.channels}
+        for cid in orphans:  # declared in a damaged chunk: cannot be named, so not counted as readable
+            del self.channel_message_counts[cid]
         if problem is None:
             return
         self.recovered = True
         self.lost_bytes = 0 if complete else self.size - offset
         recovered = f"recovered {self.message_count} messages in {chunks} chunks by a linear scan"
-        if complete:
+        if orphans:
+            recovered += (
+                f" ({sum(orphans.values())} more on channels {sorted(orphans)} whose Channel record was in a "
+                "damaged chunk cannot be read)"
+            )
+        if complete and self.damaged_chunks:
+            detail = f"the data section is complete apart from {len(self.damaged_chunks)} damaged chunk(s)"
+        elif complete:
             detail = "the data section is complete, no messages were lost"
         elif self.lost_bytes == 0:
             detail = (
@@ -342,9 +402,13 @@ class McapFile:
             stacklevel=4,  # the caller of BagReader(...)
         )
 
-    def _scan_chunk(self, offset: int, body: bytes) -> None:
-        chunk = self._parse(offset, Opcode.CHUNK, body, Chunk.read)
-        records = self._break_chunk(offset, chunk)
+    def _scan_chunk(self, offset: int, body: bytes) -> str | None:
+        """Take a chunk's schemas, channels and messages; returns why it is damaged, or None."""
+        try:
+            chunk = self._parse(offset, Opcode.CHUNK, body, Chunk.read)
+            records = self._break_chunk(offset, chunk)
+        except BagError as exc:
+            return str(exc).split(": ", 2)[-1]
         messages = []
         for record in records:
             if isinstance(record, Schema):
@@ -360,6 +424,7 @@ class McapFile:
                 max(m.log_time for m in messages),
                 messages,
             )
+        return None
 
     def _count(self, offset: int, start: int, end: int, msgs: list[Message]) -> None:
         ids = frozenset(m.channel_id for m in msgs)
@@ -373,10 +438,56 @@ class McapFile:
         except Exception as exc:  # zstd, lz4, CRC and record errors alike
             raise self._error(offset, f"chunk cannot be decoded ({exc!r})") from None
 
-    def _load_data(self, ref: _DataRef) -> list[Any]:
-        opcode, body = self._record_at(ref.offset)
-        if opcode == Opcode.MESSAGE:
-            return [self._parse(ref.offset, opcode, body, Message.read)]
-        if opcode != Opcode.CHUNK:
-            raise self._error(ref.offset, f"expected a Chunk record, found {_opcode_name(opcode)}")
-        return self._break_chunk(ref.offset, self._parse(ref.offset, opcode, body, Chunk.read))
+    def _load_data(self, ref: _DataRef) -> list[Any] | None:
+        """The records of a chunk (or one message); None if it is damaged (then skipped and reported)."""
+        try:
+            opcode, body = self._record_at(ref.offset)
+            if opcode == Opcode.MESSAGE:
+                return [self._parse(ref.offset, opcode, body, Message.read)]
+            if opcode != Opcode.CHUNK:
+                raise self._error(ref.offset, f"expected a Chunk record, found {_opcode_name(opcode)}")
+            return self._break_chunk(ref.offset, self._parse(ref.offset, opcode, body, Chunk.read))
+        except BagError as exc:
+            counts = self._index_counts(ref)
+            for cid, n in (counts or {}).items():  # the summary counted them: they are not readable
+                self.channel_message_counts[cid] = max(0, self.channel_message_counts.get(cid, 0) - n)
+            self._report_damaged(ref.offset, sum(counts.values()) if counts is not None else None,
+                                 str(exc).split(": ", 2)[-1])
+            return None
+
+    def _index_counts(self, ref: _DataRef) -> dict[int, int] | None:
+        """Messages per channel in a chunk, from its MessageIndex records; None if unknown."""
+        if not ref.message_index_offsets:
+            return None
+        counts: dict[int, int] = {}
+        try:
+            for cid, offset in ref.message_index_offsets:
+                opcode, body = self._record_at(offset)
+                if opcode != Opcode.MESSAGE_INDEX:
+                    return None
+                counts[cid] = len(MessageIndex.read(ReadDataStream(BytesIO(body))).records)
+        except Exception:  # a damaged index too: the count is unknown
+            return None
+        return counts
+
+    def _orphan(self, channel_id: int) -> None:
+        """A message on a channel whose Channel record was in a damaged chunk: skipped, counted, warned once."""
+        seen = self.orphaned_messages.get(channel_id, 0)
+        self.orphaned_messages[channel_id] = seen + 1
+        if not seen:
+            warnings.warn(
+                f"{self.path}: messages on channel {channel_id} are skipped: its Channel record was in a "
+                "damaged chunk (topic and type unknown)",
+                BagRecoveryWarning,
+                stacklevel=3,
+            )
+
+    def _report_damaged(self, offset: int, count: int | None, reason: str) -> None:
+        self.damaged_chunks.append(DamagedChunk(offset, count, reason))
+        held = f"its {count} messages are lost" if count is not None else "the messages it held are lost"
+        warnings.warn(
+            f"{self.path}: chunk at byte offset {offset} is damaged ({reason}); skipped it, {held}; "
+            "the other chunks are read",
+            BagRecoveryWarning,
+            stacklevel=3,
+        )

@@ -114,11 +114,22 @@ class BagMetadata:
 
 
 def write_metadata(bag_dir: Path, metadata: BagMetadata) -> Path:
-    """Write ``bag_dir/metadata.yaml`` atomically (temporary file, then rename)."""
+    """Write ``bag_dir/metadata.yaml`` atomically (temporary file, then rename).
+
+    Raises:
+        BagError: it cannot be written (disk full, permissions); no temporary file is left.
+    """
     path = bag_dir / METADATA_FILE
     tmp = path.with_suffix(".yaml.tmp")
-    tmp.write_text(metadata.to_yaml(), "utf-8")
-    tmp.replace(path)
+    try:
+        tmp.write_text(metadata.to_yaml(), "utf-8")
+        tmp.replace(path)
+    except OSError as exc:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise BagError(f"{path}: cannot be written ({exc.strerror or exc})") from None
     return path
 
 

@@ -4,7 +4,10 @@ A bag is a directory (files listed by its ``metadata.yaml``, or every ``*.mcap``
 order if there is none, as after a killed recording) or a single ``.mcap`` file. Messages
 come out as raw CDR in log-time order across all files; :mod:`liftsim_ros.io.cdr` turns
 them into rclpy message objects. Files without a usable summary are recovered by a linear
-scan with a :class:`BagRecoveryWarning` saying how many bytes were lost.
+scan with a :class:`BagRecoveryWarning` saying how many bytes were lost; a damaged chunk is
+skipped with a warning naming its offset and message count, the rest is read; a
+``metadata.yaml`` whose message counts disagree with the files is a warning too (the files
+are what is read).
 """
 
 from __future__ import annotations
@@ -19,11 +22,11 @@ from types import TracebackType
 from typing import NamedTuple
 
 from liftsim_ros.errors import BagError
-from liftsim_ros.io.mcap_file import BagRecoveryWarning, McapFile
+from liftsim_ros.io.mcap_file import BagRecoveryWarning, DamagedChunk, McapFile
 from liftsim_ros.io.metadata import METADATA_FILE, BagMetadata, read_metadata
 from liftsim_ros.io.qos import QosProfile, parse_qos_profiles
 
-__all__ = ["BagMessage", "BagReader", "BagRecoveryWarning", "TopicInfo"]
+__all__ = ["BagMessage", "BagReader", "BagRecoveryWarning", "DamagedChunk", "TopicInfo"]
 
 _SPLIT_INDEX = re.compile(r"_(\d+)\.mcap$")
 
@@ -91,7 +94,9 @@ class BagReader:
         BagError: no bag there, a file is not MCAP or is corrupt; names the file and offset.
 
     Warns:
-        BagRecoveryWarning: a file had no summary (a killed recording) and was scanned.
+        BagRecoveryWarning: a file had no summary (a killed recording) and was scanned; a
+            chunk is damaged (skipped, at open or while reading); ``metadata.yaml``'s message
+            counts disagree with the files.
     """
 
     def __init__(self, path: str | Path):
@@ -104,6 +109,30 @@ class BagReader:
         except BaseException:
             self.close()
             raise
+        if self.metadata is not None:
+            self._check_metadata_counts(self.metadata)
+
+    def _check_metadata_counts(self, metadata: BagMetadata) -> None:
+        where = self.path / METADATA_FILE
+        in_files = {name: t.message_count for name, t in self.topics.items()}
+        in_meta = {t.name: n for t, n in metadata.topics}
+        if metadata.message_count != self.message_count:
+            warnings.warn(
+                f"{where}: message_count = {metadata.message_count}, but the files hold {self.message_count} "
+                "messages; reading what the files hold",
+                BagRecoveryWarning,
+                stacklevel=3,
+            )
+            return
+        differ = sorted(n for n in set(in_files) | set(in_meta) if in_files.get(n, 0) != in_meta.get(n, 0))
+        if differ:
+            name = differ[0]
+            warnings.warn(
+                f"{where}: topic {name} has message_count = {in_meta.get(name, 0)}, but the files hold "
+                f"{in_files.get(name, 0)} ({len(differ)} topics disagree); reading what the files hold",
+                BagRecoveryWarning,
+                stacklevel=3,
+            )
 
     @property
     def files(self) -> tuple[Path, ...]:
@@ -121,7 +150,13 @@ class BagReader:
 
     @property
     def message_count(self) -> int:
+        """Messages in the files (less those of damaged chunks found so far)."""
         return sum(f.message_count for f in self._files)
+
+    @property
+    def damaged_chunks(self) -> tuple[tuple[Path, DamagedChunk], ...]:
+        """Chunks skipped because they cannot be decoded, with their file (found so far)."""
+        return tuple((f.path, d) for f in self._files for d in f.damaged_chunks)
 
     @property
     def start_time_ns(self) -> int | None:

@@ -15,7 +15,12 @@ The ROS node (:mod:`liftsim_ros.nodes.recorder`) only receives raw CDR and calls
 - per-topic counters (received, written, dropped, lag) and a diagnostic verdict
   (:func:`diagnostic_status`) as plain values;
 - :meth:`Recording.close`: drains what is queued, stops the thread, finishes the bag; safe
-  to call twice and from a signal handler's aftermath.
+  to call twice and from a signal handler's aftermath;
+- a failing sink (disk full): writing stops at the first error, which is passed at once to
+  ``on_error`` (the node logs it on the console) and reported as ERROR; later messages are
+  counted as dropped; :meth:`Recording.close` still finishes the bag (a
+  :class:`~liftsim_ros.io.BagWriter` keeps every complete chunk and writes a valid
+  ``metadata.yaml``) and never raises: a failing ``finish()`` is one more error line.
 
 No rclpy here: tests drive it with a fake sink and a fake clock.
 """
@@ -210,6 +215,8 @@ class Recording:
             closes the open chunk and hands the bytes to the OS, bounding what a killed
             recorder loses); 0 never flushes before :meth:`close`.
         start: start the writer thread now (tests may drive :meth:`drain_once` instead).
+        on_error: called once, from the writer thread, with the first write error (and again
+            if finishing the bag fails), so it reaches the console when it happens.
 
     Thread use: :meth:`add_topic` and :meth:`offer` from the receiving thread(s),
     :meth:`stats` from anywhere, :meth:`close` once from the owner.
@@ -223,6 +230,7 @@ class Recording:
         clock_ns: Callable[[], int] = time.monotonic_ns,
         flush_period_ns: int = 0,
         start: bool = True,
+        on_error: Callable[[str], None] | None = None,
     ):
         if isinstance(queue_size, bool) or not isinstance(queue_size, int) or queue_size < 1:
             raise ConfigError("queue_size", queue_size, "must be an integer ≥ 1")
@@ -232,6 +240,7 @@ class Recording:
         self.queue_size = queue_size
         self.flush_period_ns = flush_period_ns
         self.flushes = 0
+        self._on_error = on_error
         self._clock_ns = clock_ns
         self._last_flush_ns = clock_ns()
         self._unflushed = False
@@ -321,6 +330,7 @@ class Recording:
                         self._topics[lost.topic].dropped += 1
                     while self._queue:
                         self._topics[self._queue.popleft().topic].dropped += 1
+                self._report(self._error)
                 return
             lag = self._clock_ns() - item.enqueued_ns
             with self._cond:
@@ -344,11 +354,21 @@ class Recording:
             flush()
         except Exception as exc:
             with self._cond:
-                self._error = f"{type(exc).__name__}: {exc}"
+                first = not self._error
+                self._error = self._error or f"{type(exc).__name__}: {exc}"
+            if first:
+                self._report(self._error)
             return False
         self._last_flush_ns, self._unflushed = now, False
         self.flushes += 1
         return True
+
+    def _report(self, message: str) -> None:
+        if self._on_error is not None:
+            try:
+                self._on_error(message)
+            except Exception:  # a reporting callback must not stop the recording
+                pass
 
     def _idle_wait_s(self) -> float:
         if not self.flush_period_ns or not self._unflushed:
@@ -418,9 +438,16 @@ class Recording:
                         while self._queue:
                             self._topics[self._queue.popleft().topic].dropped += 1
             else:
-                while self.drain_once():
+                while self.drain_once() and not self._error:
                     pass
-            self._result = self.sink.finish()
+            try:
+                self._result = self.sink.finish()
+            except Exception as exc:  # metadata.yaml cannot be written, ...: reported, not raised
+                message = f"finishing the bag failed: {type(exc).__name__}: {exc}"
+                with self._cond:
+                    self._error = f"{self._error}; {message}" if self._error else message
+                self._report(message)
+                self._result = None
             self._closed = True
             return self._result
 

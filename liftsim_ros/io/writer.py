@@ -8,16 +8,26 @@ channel per topic whose metadata holds ``offered_qos_profiles`` and ``topic_type
 chunks with message indexes, and a summary section. Times are integer nanoseconds.
 
 The mcap library's :class:`mcap.writer.Writer` does the record layout; this module wraps it.
+
+A failing disk (``ENOSPC``, ``EIO``, ...) ends writing, not the bag: the failing file is cut
+back to its last complete record (so every chunk in it is whole and readable, by a linear
+scan since it has no summary), the counts are set back to the messages that file really
+holds, :meth:`BagWriter.write` raises one :class:`~liftsim_ros.errors.BagError` saying so
+(and again on every later call), and :meth:`BagWriter.finish` still writes a valid
+``metadata.yaml``: room for it is held from the start by a small reserve file
+(``.metadata.yaml.reserve``, :data:`METADATA_RESERVE_BYTES`) that is removed just before
+``metadata.yaml`` is written.
 """
 
 from __future__ import annotations
 
+import errno
+import os
 import threading
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import BinaryIO
 
 from mcap.writer import LIBRARY_IDENTIFIER as MCAP_LIBRARY_IDENTIFIER
 from mcap.writer import CompressionType
@@ -49,6 +59,9 @@ MIN_SPLIT_SIZE_BYTES = 1024
 #: bytes a Message record adds to its payload: opcode, length, channel, sequence, two times
 _MESSAGE_OVERHEAD_BYTES = 1 + 8 + 2 + 4 + 8 + 8
 _UINT64_MAX = 2**64 - 1
+#: bytes held on disk for metadata.yaml while a bag is written (ample for hundreds of topics)
+METADATA_RESERVE_BYTES = 256 * 1024
+RESERVE_FILE = ".metadata.yaml.reserve"
 _COMPRESSION = {
     "zstd": CompressionType.ZSTD,
     "lz4": CompressionType.LZ4,
@@ -123,23 +136,71 @@ class _FileStats:
         return FileInformation(self.path, self.first_ns, self.last_ns - self.first_ns, self.message_count)
 
 
-class _McapFile:
-    """One open ``.mcap`` file: the mcap Writer, its schema and channel ids, a size estimate."""
+class _FileStream:
+    """The file under the mcap Writer: unbuffered (bytes go to the OS at once), every write whole
+    or an OSError (no silent short write), its own position, and a ``truncate`` to cut back to.
 
-    def __init__(self, path: Path, options: WriterOptions):
+    ``fault`` (tests): called with the byte count before each write; it may raise an OSError.
+    """
+
+    def __init__(self, path: Path, fault: Callable[[int], None] | None = None):
+        self._f = path.open("wb", buffering=0)
+        self._pos = 0
+        self._fault = fault
+
+    def write(self, data: bytes | bytearray | memoryview) -> int:
+        view = memoryview(data)
+        total = len(view)
+        if self._fault is not None:
+            self._fault(total)
+        while view:
+            n = self._f.write(view)
+            if not n:
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+            view = view[n:]
+        self._pos += total
+        return total
+
+    def tell(self) -> int:
+        return self._pos
+
+    def flush(self) -> None:
+        """Nothing is buffered here: every write already went to the OS."""
+
+    def truncate(self, size: int) -> None:
+        os.ftruncate(self._f.fileno(), size)
+        self._f.seek(size)
+        self._pos = size
+
+    def close(self) -> None:
+        self._f.close()
+
+
+class _McapFile:
+    """One open ``.mcap`` file: the mcap Writer, its schema and channel ids, a size estimate, and
+    what is durably in it (the messages of complete chunks), to fall back to when a write fails."""
+
+    def __init__(self, path: Path, options: WriterOptions, fault: Callable[[int], None] | None = None):
         self.path = path
-        self._stream: BinaryIO = path.open("wb")
+        self._stream = _FileStream(path, fault)
+        self.failed: OSError | None = None
         self._mcap = McapWriter(
-            self._stream,
+            self._stream,  # type: ignore[arg-type]  # write/tell/flush/close is all it uses
             chunk_size=options.chunk_size_bytes,
             compression=_COMPRESSION[options.compression],
             enable_crcs=options.enable_crcs,
         )
-        self._mcap.start(profile=PROFILE, library=options.library)
+        try:
+            self._mcap.start(profile=PROFILE, library=options.library)
+        except OSError:
+            self._stream.close()
+            raise
         self._schema_ids: dict[str, int] = {}
         self.channel_ids: dict[str, int] = {}
         self._stream_pos = self._stream.tell()
         self._pending_bytes = 0
+        self._durable_pos = self._stream_pos  # end of the last complete record we know is written
+        self._since_durable: list[tuple[str, int]] = []  # (topic, log time) of messages not yet durable
 
     def add_topic(self, topic: _Topic) -> None:
         meta = topic.metadata
@@ -161,7 +222,8 @@ class _McapFile:
             },
         )
 
-    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int, seq: int):
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int, seq: int) -> None:
+        """Add one message. Raises OSError when the file fails (then see :meth:`fail`)."""
         self._mcap.add_message(
             channel_id=self.channel_ids[topic],
             log_time=log_time_ns,
@@ -169,12 +231,33 @@ class _McapFile:
             publish_time=publish_time_ns,
             sequence=seq,
         )
+        self._since_durable.append((topic, log_time_ns))
         pos = self._stream.tell()
-        if pos != self._stream_pos:  # a chunk holding this message went to the stream:
-            self._stream.flush()  # hand it to the OS now, so a killed recording loses only the open chunk
+        if pos != self._stream_pos:  # a chunk holding this message (and all before) went to the OS
             self._stream_pos, self._pending_bytes = pos, 0
+            self._mark_durable()
         else:
             self._pending_bytes += len(data) + _MESSAGE_OVERHEAD_BYTES
+
+    def _mark_durable(self) -> None:
+        self._durable_pos = self._stream.tell()
+        self._since_durable.clear()
+
+    def fail(self, exc: OSError) -> list[tuple[str, int]]:
+        """After a failed write: cut the file back to its last complete record, close it; returns
+        the (topic, log time) of the messages lost with the open chunk."""
+        self.failed = exc
+        lost = list(self._since_durable)
+        self._since_durable.clear()
+        try:
+            self._stream.truncate(self._durable_pos)  # frees the partial chunk's blocks
+        except OSError:
+            pass  # the file keeps a partial record at its end: a linear scan drops it
+        try:
+            self._stream.close()
+        except OSError:
+            pass
+        return lost
 
     def size_bytes(self) -> int:
         """Bytes written so far plus the open chunk's uncompressed size (an upper estimate)."""
@@ -190,13 +273,16 @@ class _McapFile:
         """Close the open chunk and push everything to the operating system."""
         self._mcap.flush()
         self._stream_pos, self._pending_bytes = self._stream.tell(), 0
+        self._mark_durable()
 
     def close(self, metadata: BagMetadata) -> None:
-        try:
-            self.add_rosbag2_record(metadata)
-            self._mcap.finish()
-        finally:
-            self._stream.close()
+        """Write the rosbag2 record and the summary, close. Raises OSError when the file fails."""
+        if self.failed is not None:
+            return
+        self.add_rosbag2_record(metadata)
+        self._mcap.finish()
+        self._mark_durable()
+        self._stream.close()
 
 
 def _check_time(name: str, value: object) -> int:
@@ -220,6 +306,13 @@ class BagWriter:
         prefixes: install prefixes searched for ``.msg`` files (default: AMENT_PREFIX_PATH
             and sys.prefix).
 
+        fault: (tests) called with the byte count before every write to a ``.mcap`` file; it
+            may raise an OSError, as a full disk would.
+
+    A write failure (disk full, I/O error) is a BagError from :meth:`write` naming the file
+    and the cause; the bag keeps every complete chunk written before it and :meth:`finish`
+    still writes a valid ``metadata.yaml`` with the counts of what the files hold.
+
     Not safe to share between processes; calls from several threads are serialised.
     """
 
@@ -229,19 +322,29 @@ class BagWriter:
         options: WriterOptions | None = None,
         *,
         prefixes: Sequence[Path] | None = None,
+        fault: Callable[[int], None] | None = None,
     ):
         self.options = options if options is not None else WriterOptions()
         self.path = Path(path)
         self._prefixes = prefixes
+        self._fault = fault
         if self.path.exists():
             raise BagError(f"{self.path}: bag directory already exists; rosbag2 never overwrites")
-        self.path.mkdir(parents=True)
+        try:
+            self.path.mkdir(parents=True)
+            (self.path / RESERVE_FILE).write_bytes(bytes(METADATA_RESERVE_BYTES))
+        except OSError as exc:
+            raise BagError(f"{self.path}: cannot create the bag ({exc.strerror})") from None
         self._lock = threading.Lock()
         self._topics: dict[str, _Topic] = {}
         self._files: list[_FileStats] = []
         self._file: _McapFile | None = None
         self._finished: BagMetadata | None = None
-        self._open_next_file()
+        self._failure: str | None = None
+        try:
+            self._open_next_file()
+        except OSError as exc:
+            raise BagError(f"{self.path}: cannot create the bag ({exc.strerror})") from None
 
     # -- public API ---------------------------------------------------------------------
 
@@ -275,6 +378,7 @@ class BagWriter:
         full_type = canonical_type_name(type_name)
         with self._lock:
             self._check_open()
+            self._check_failure()
             existing = self._topics.get(name)
             if existing is not None:
                 if existing.metadata.type_name != full_type:
@@ -327,39 +431,94 @@ class BagWriter:
         payload = data if isinstance(data, bytes) else bytes(data)
         with self._lock:
             self._check_open()
+            self._check_failure()
             entry = self._topics.get(topic)
             if entry is None:
                 raise BagError(f"topic = {topic!r}: not added; call add_topic() before write()")
-            if self._should_split(log_time_ns):
-                self._split()
-            assert self._file is not None
-            self._file.write(topic, payload, log_time_ns, publish, sequence)
+            try:
+                if self._should_split(log_time_ns):
+                    self._split()
+                assert self._file is not None
+                self._file.write(topic, payload, log_time_ns, publish, sequence)
+            except OSError as exc:
+                self._fail(exc)
             self._files[-1].add(log_time_ns)
             entry.message_count += 1
+
+    @property
+    def failure(self) -> str | None:
+        """Why writing stopped (disk full, ...), or None while the bag is healthy."""
+        return self._failure
+
+    def _check_failure(self) -> None:
+        if self._failure is not None:
+            raise BagError(self._failure)
+
+    def _fail(self, exc: OSError) -> None:
+        """A write to the current file failed: keep what is durable, count it, stop writing."""
+        if self._file is not None:
+            name = self._file.path
+            lost = self._file.fail(exc)
+        else:  # a new split file could not be opened
+            name, lost = self.path / f"{self.path.name}_{len(self._files)}.mcap", []
+        self._file = None
+        for topic, _ in lost:
+            self._topics[topic].message_count -= 1
+        stats = self._files[-1]
+        kept = stats.message_count - len(lost)
+        if lost:
+            times = [t for _, t in lost]
+            stats.message_count = kept
+            if kept == 0:
+                stats.first_ns = stats.last_ns = None
+            else:  # log times arrive almost sorted: the durable range ends before the lost ones
+                stats.last_ns = min(stats.last_ns or 0, max(min(times) - 1, stats.first_ns or 0))
+        what = "disk full" if exc.errno == errno.ENOSPC else "write failed"
+        self._failure = (
+            f"{name}: {what} ({exc.strerror or exc}); recording stopped. The bag keeps the "
+            f"{self._metadata().message_count} messages written before ({len(lost)} in the open chunk were lost)"
+        )
+        raise BagError(self._failure) from None
 
     def flush(self) -> None:
         """Close the open chunk and hand the bytes to the OS, so a crash after it loses nothing
         written before it (costs compression ratio if called often)."""
         with self._lock:
-            if self._file is not None:
-                self._file.flush()
+            if self._file is not None and self._failure is None:
+                try:
+                    self._file.flush()
+                except OSError as exc:
+                    self._fail(exc)
 
     def finish(self) -> BagMetadata:
         """Close the current file (summary, metadata record) and write ``metadata.yaml``.
 
-        Safe to call more than once; later calls return the same metadata.
+        After a write failure the failed file stays as it was cut back (no summary: readers scan
+        it) and ``metadata.yaml`` holds the counts of what the files really hold. Safe to call
+        more than once; later calls return the same metadata.
+
+        Raises:
+            BagError: ``metadata.yaml`` cannot be written (the message says why).
         """
         with self._lock:
             if self._finished is not None:
                 return self._finished
+            if self._file is not None:
+                try:
+                    self._file.close(self._metadata())
+                except OSError as exc:
+                    try:
+                        self._fail(exc)
+                    except BagError:
+                        pass  # reported through failure; finish what we can
+                self._file = None
             metadata = self._metadata()
+            self._finished = metadata
             try:
-                if self._file is not None:
-                    self._file.close(metadata)
-                    self._file = None
-            finally:
-                write_metadata(self.path, metadata)
-                self._finished = metadata
+                (self.path / RESERVE_FILE).unlink(missing_ok=True)  # its room is metadata.yaml's
+            except OSError:
+                pass
+            write_metadata(self.path, metadata)
             return metadata
 
     @property
@@ -407,6 +566,7 @@ class BagWriter:
     def _split(self) -> None:
         assert self._file is not None
         self._file.close(self._metadata())
+        self._file = None
         self._open_next_file()
         for topic in self._topics.values():
             assert self._file is not None
@@ -414,9 +574,11 @@ class BagWriter:
 
     def _open_next_file(self) -> None:
         name = f"{self.path.name}_{len(self._files)}.mcap"
+        new = _McapFile(self.path / name, self.options, self._fault)  # OSError: nothing listed
         self._files.append(_FileStats(name))
-        self._file = _McapFile(self.path / name, self.options)
-        self._file.add_rosbag2_record(self._metadata())
+        self._file = new
+        new.add_rosbag2_record(self._metadata())
+        new.flush()  # the header and the rosbag2 record are the file's durable start
 
     def _metadata(self) -> BagMetadata:
         firsts = [f.first_ns for f in self._files if f.first_ns is not None]

@@ -209,7 +209,10 @@ class Recorder(Node):
         self.output = Path(p["output"] or default_output())
         self.writer = BagWriter(self.output, options)
         self.recording = Recording(
-            self.writer, int(p["queue_size"]), flush_period_ns=round(float(p["flush_period_s"]) * 1e9)
+            self.writer,
+            int(p["queue_size"]),
+            flush_period_ns=round(float(p["flush_period_s"]) * 1e9),
+            on_error=self._on_write_error,
         )
         self._diag_pub = self.create_publisher(
             DiagnosticArray, "/diagnostics", rq.QoSProfile(depth=10, reliability=rq.ReliabilityPolicy.RELIABLE)
@@ -239,6 +242,13 @@ class Recorder(Node):
                 re.compile(x)
             except re.error as exc:
                 raise ConfigError("exclude", x, f"must be a regular expression ({exc})") from None
+
+    def _on_write_error(self, message: str) -> None:
+        """The writer thread's first failure (disk full, ...): on the console at once."""
+        self.get_logger().error(
+            f"{message} -- still receiving (counted as dropped) until stopped; the bag will be finished "
+            "with what was written"
+        )
 
     # -- topic discovery -------------------------------------------------------------------
 
@@ -378,13 +388,20 @@ class Recorder(Node):
                 self.destroy_subscription(sub)
             self._discovery_timer.cancel()
             self._diag_timer.cancel()
-            metadata: BagMetadata = self.recording.close(timeout_s)
+            metadata: BagMetadata | None = self.recording.close(timeout_s)
+            if metadata is None:  # the bag could not be finished (reported by the recording)
+                metadata = self.writer.metadata
             self._finished = metadata
             stats = self.recording.stats()
-            self.get_logger().info(
-                f"{self.output}: {stats.written} messages on {len(stats.topics)} topics written, "
+            log = self.get_logger()
+            summary = (
+                f"{self.output}: {metadata.message_count} messages on {len(stats.topics)} topics in the bag, "
                 f"{stats.dropped} dropped"
             )
+            if stats.error:
+                log.error(f"{summary}; recording failed: {stats.error}")
+            else:
+                log.info(summary)
             return metadata
 
     def destroy_node(self) -> None:
@@ -457,6 +474,10 @@ def main(args: list[str] | None = None) -> None:
             executor.remove_node(node)
             node.destroy_node()
         print(f"recorder: stopped ({why}) after {time.monotonic() - started:.1f} s; bag {node.output}", flush=True)
+        error = node.recording.stats().error
+        if error:
+            print(f"recorder: error: {error}", file=sys.stderr, flush=True)
+            raise SystemExit(1)
 
 
 if __name__ == "__main__":
