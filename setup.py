@@ -17,6 +17,7 @@ NODES = [
     "recorder",
     "player",
     "zenoh_bridge",
+    "foxglove_view",
 ]
 
 setup(
@@ -28,6 +29,9 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/config/fleet", glob("config/fleet/*")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
+        ("share/" + package_name + "/foxglove", glob("foxglove/*.json")),
+        ("share/" + package_name + "/rviz", glob("rviz/*.rviz")),
     ],
     package_data={package_name: ["data/*.yaml", "data/interfaces/share/*/msg/*"]},
     install_requires=["setuptools", "numpy", "scipy", "pyyaml", "matplotlib", "mcap", "zstandard"],

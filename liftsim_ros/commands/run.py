@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from liftsim_ros.commands.argtypes import DOMAIN_ID_MAX, bounded_float, bounded_int, existing_path, float_list
+from liftsim_ros.commands.live_options import add_view_arguments, start_recording, view_nodes, view_params
 
 NAME = "run"
 HELP = "the live twin on wall time"
@@ -43,6 +44,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"ROS domain id, 0..{DOMAIN_ID_MAX} (default: ROS_DOMAIN_ID)")
     p.add_argument("--status-every", type=bounded_float(0.1, 3600.0, unit="s"), default=5.0,
                    help="seconds between status lines")
+    add_view_arguments(p)
 
 
 def build_params(args: argparse.Namespace) -> dict[str, dict[str, object]]:
@@ -53,6 +55,7 @@ def build_params(args: argparse.Namespace) -> dict[str, dict[str, object]]:
         params["building_sway"] = {"source": args.sway_source}
     if args.trips:
         params["drive_profile"] = {"trips": [float(x) for x in args.trips]}
+    params.update(view_params(args))
     return params
 
 
@@ -60,13 +63,14 @@ def run(args: argparse.Namespace) -> int:
     from liftsim_ros.nodes.graph import CORE_NODES, Graph
     from liftsim_ros.nodes.messages import LEVEL_NAMES
 
-    nodes = list(CORE_NODES) + ([] if args.no_monitors else [n for n in MONITORS if available(n)])
+    nodes = list(CORE_NODES) + ([] if args.no_monitors else [n for n in MONITORS if available(n)]) + view_nodes(args)
     pdir = Path(args.params_dir)
     files = [str(pdir / f"{n}.yaml") for n in nodes if (pdir / f"{n}.yaml").is_file()]
     print(f"liftsim run: nodes {', '.join(nodes)}; params {', '.join(Path(f).name for f in files) or '-'}", flush=True)
     t_start = time.monotonic()
     with Graph(nodes, use_sim_time=False, params=build_params(args), param_files=files, domain_id=args.domain_id) as g:
         twin = g["twin"]
+        start_recording(g, args, str(Path(args.config).resolve()) if args.config else "")  # finished by the graph
         next_status = t_start + args.status_every
         try:
             while args.duration <= 0 or time.monotonic() - t_start < args.duration:
