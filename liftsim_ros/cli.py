@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "frequencies": ("frequencies", "resonance map: natural frequencies along the travel"),
     "report": ("report", "plots and a summary table from a bag"),
     "bench": ("bench", "benchmarks: real-time factors, recorder, real time, bridge"),
+    "study": ("study", "mitigation study: lift traffic through storms, policies compared, on Dask"),
 }
 
 
