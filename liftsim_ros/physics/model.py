@@ -96,6 +96,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from liftsim_ros.physics.damping import FundamentalRatio, damping_per_mode
 from liftsim_ros.physics.galerkin import BasisIntegrals, basis_integrals, shape_matrix
 from liftsim_ros.physics.sway import ModeShape
 
@@ -272,6 +273,7 @@ class RopeCarModel:
     def __init__(self, params: ModelParams):
         self.params = params
         self.basis: BasisIntegrals = basis_integrals(params.n_modes)
+        self._f1_ratio = FundamentalRatio(params.n_modes)  # rope damping referred to each section's mode 1
         self._layout()
         self._pattern_matrices()
         self._junction_constants()
@@ -507,6 +509,12 @@ class RopeCarModel:
         self._grad_cols = flat
 
     # ------------------------------------------------------------------
+    def lateral_damping_per_mode(self, fr: InputFrame) -> Array:
+        """Modal rope damping per unit ζ and mode number, N·s/m, ``(n_sections,)``: referred to each
+        section's own first mode (:mod:`.damping`, docs/model.md "Damping")."""
+        p = self.params
+        return damping_per_mode(self._f1_ratio, fr.tension_top_n, fr.tension_bot_n, p.mass_per_length_kg_m, p.n_ropes)
+
     @property
     def rhs_evaluations(self) -> int:
         return self._n_rhs
@@ -524,8 +532,7 @@ class RopeCarModel:
         d0 = c0dot + c0 * c1
         d1 = c1dot + c1 * c1
         mL = nm * L
-        t_mean = 0.5 * (fr.tension_top_n + fr.tension_bot_n)
-        damp = p.lateral_damping_ratio * (np.pi * np.sqrt(t_mean * p.mass_per_length_kg_m) * p.n_ropes)
+        damp = p.lateral_damping_ratio * self.lateral_damping_per_mode(fr)
         n_sec = p.n_sections
         cm = mL
         cc = np.empty((n_sec, len(CSlot)))

@@ -125,8 +125,7 @@ class FrequencyAnalyser:
 def _rope_damping_block(model: RopeCarModel, fr: InputFrame, idx: NDArray[np.int64]) -> Array:
     """The modal rope-damping part of C on ``idx`` (to be removed for undamped frequencies)."""
     p = model.params
-    t_mean = 0.5 * (fr.tension_top_n + fr.tension_bot_n)
-    damp = p.lateral_damping_ratio * (np.pi * np.sqrt(t_mean * p.mass_per_length_kg_m) * p.n_ropes)
+    damp = p.lateral_damping_ratio * model.lateral_damping_per_mode(fr)
     full = np.zeros(model.n_dof)
     nm = p.n_modes
     for pl in range(2):
