@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from liftsim_ros.commands.argtypes import DOMAIN_ID_MAX, bounded_float, bounded_int, existing_path, new_path
+from liftsim_ros.commands.live_options import add_view_arguments, recorder_case, view_nodes, view_params
 
 START_S, DWELL_S, TAIL_S = 1.0, 3.0, 2.0  # the round trip starts at 1 s, dwells 3 s at the top, 2 s after
 NODES = ("building_sway", "drive_profile", "twin", "resonance_monitor", "impact_monitor", "ride_quality_monitor")
@@ -37,6 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"DDS domain, 0..{DOMAIN_ID_MAX} (default: 100 + pid %% 100)")
     p.add_argument("--no-report", action="store_true", help="skip the report plots")
     p.add_argument("--no-sway", action="store_true", help="building at rest (sway amplitudes 0): a control run")
+    add_view_arguments(p, record=False)
 
 
 def config_dir() -> Path:
@@ -89,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
         "twin": {"case": case_path},
         "resonance_monitor": {"case": case_path},
         "impact_monitor": {"clearances_file": case_path},
+        **view_params(args, case_path),
     }
     domain = args.domain if args.domain is not None else 100 + os.getpid() % 100
     print(
@@ -98,8 +101,9 @@ def run(args: argparse.Namespace) -> int:
     )
     wall0 = time.monotonic()
     bar = ProgressBar(t_end, label="demo")
-    with Graph(NODES, use_sim_time=True, params=params, param_files=files, domain_id=domain) as g:
-        rec = Recorder(output=str(out), context=g.context, parameter_overrides=_sim_time())
+    rec_overrides = _sim_time() + recorder_case(case_path)  # the recorder's /tf heights come from the case
+    with Graph((*NODES, *view_nodes(args)), use_sim_time=True, params=params, param_files=files, domain_id=domain) as g:
+        rec = Recorder(output=str(out), context=g.context, parameter_overrides=rec_overrides)
         g.add_node(rec)
         clock = LockstepClock(g, dt_s=0.01)
         try:

@@ -45,11 +45,14 @@ def view_nodes(args: argparse.Namespace) -> list[str]:
     return [VIEW_NODE] if getattr(args, "foxglove", None) is not None else []
 
 
-def view_params(args: argparse.Namespace) -> dict[str, dict[str, object]]:
-    """Graph parameter overrides for the extra nodes."""
+def view_params(args: argparse.Namespace, case_path: str = "") -> dict[str, dict[str, object]]:
+    """Graph parameter overrides for the extra nodes (``case``: the TF heights' lift YAML)."""
     if getattr(args, "foxglove", None) is None:
         return {}
-    return {VIEW_NODE: {"port": int(args.foxglove), "host": str(args.foxglove_host)}}
+    values: dict[str, object] = {"port": int(args.foxglove), "host": str(args.foxglove_host)}
+    if case_path:
+        values["case"] = case_path
+    return {VIEW_NODE: values}
 
 
 def start_recording(graph: Any, args: argparse.Namespace, case_path: str = "") -> Any:
@@ -65,3 +68,10 @@ def start_recording(graph: Any, args: argparse.Namespace, case_path: str = "") -
     graph.add_node(rec)
     print(f"recording to {rec.output}", flush=True)
     return rec
+
+
+def recorder_case(case_path: str) -> list[Any]:
+    """Recorder parameter overrides naming the lift YAML its /tf heights come from."""
+    from rclpy.parameter import Parameter
+
+    return [Parameter("case", Parameter.Type.STRING, case_path)] if case_path else []
