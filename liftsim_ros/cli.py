@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "resim": ("resim", "re-simulate a bag's recorded inputs with new parameters"),
     "frequencies": ("frequencies", "resonance map: natural frequencies along the travel"),
     "report": ("report", "plots and a summary table from a bag"),
+    "info": ("info", "what 'ros2 bag info' prints: files, size, duration, topics, counts, QoS"),
     "bench": ("bench", "benchmarks: real-time factors, recorder, real time, bridge"),
     "study": ("study", "mitigation study: lift traffic through storms, policies compared, on Dask"),
 }
