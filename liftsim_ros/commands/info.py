@@ -38,6 +38,10 @@ def _stamp(t_ns: int) -> str:
     return time.strftime("%b %d %Y %H:%M:%S", time.localtime(sec)) + f".{nsec:09d} ({sec}.{nsec:09d})"
 
 
+def _qos(q: Any) -> dict[str, Any]:
+    return {"reliability": q.reliability, "durability": q.durability, "history": q.history, "depth": q.depth}
+
+
 def describe(path: str | Path) -> dict[str, Any]:
     """The bag's summary as plain data (what :func:`run` prints)."""
     from liftsim_ros.io import BagReader
@@ -54,10 +58,7 @@ def describe(path: str | Path) -> dict[str, Any]:
                     "type": info.type_name,
                     "count": info.message_count,
                     "serialization_format": info.serialization_format,
-                    "qos": [
-                        {"reliability": q.reliability, "durability": q.durability, "history": q.history, "depth": q.depth}
-                        for q in info.offered_qos_profiles
-                    ],
+                    "qos": [_qos(q) for q in info.offered_qos_profiles],
                 }
             )
         return {
