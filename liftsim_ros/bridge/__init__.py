@@ -17,6 +17,7 @@ from liftsim_ros.bridge.config import (
     SessionOptions,
     TlsOptions,
     UsrPwdAuth,
+    ValueBound,
 )
 from liftsim_ros.bridge.egress import Egress
 from liftsim_ros.bridge.ingress import CdrMessage, Ingress
@@ -41,6 +42,7 @@ __all__ = [
     "TlsOptions",
     "TwinBridge",
     "UsrPwdAuth",
+    "ValueBound",
     "build_zenoh_config",
     "key_to_topic",
     "open_session",

@@ -309,12 +309,43 @@ class AccelLimits:
             raise ConfigError("accel.max_frame_id_len", self.max_frame_id_len, ">= 1")
 
 
+#: the largest magnitude a float field of a forwarded CDR message may have by default
+DEFAULT_MAX_ABS_VALUE = 1.0e6
+
+
+@dataclass(frozen=True)
+class ValueBound:
+    """Every float field of a CDR message on a key matched by ``key_expr`` must lie in [lo, hi]
+    (e.g. a speed-limit key: ``ValueBound("{ns}/cmd/speed_limit", 0.05, 4.0)``)."""
+
+    key_expr: str
+    lo: float
+    hi: float
+
+    def __post_init__(self) -> None:
+        validate_key_expr("value_bound.key_expr", self.key_expr)
+        for name in ("lo", "hi"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ConfigError(f"value_bound.{name}", v, "must be a finite number")
+        if not self.lo <= self.hi:
+            raise ConfigError("value_bound.hi", self.hi, f"must be >= lo = {self.lo}")
+
+
 @dataclass(frozen=True)
 class IngressOptions:
-    """Zenoh keys in: allow-list, size limit, per-key rate limits, accelerometer bounds.
+    """Zenoh keys in: allow-list, size limit, rate limits, accelerometer bounds.
 
     A sample whose key matches none of ``allow`` is dropped and counted even when it
     matches a subscription (subscriptions may use wildcards wider than the allow-list).
+    ``rates``: one token bucket per rule, shared by every key its expression matches;
+    keys no rule matches get ``default_rate`` with one bucket per ``allow`` entry
+    (None: unlimited). A flood spread over many concrete keys draws on one budget.
+
+    Values (see :mod:`.values`): a stamp (accelerometer ``stamp_ns``, a CDR message's
+    ``header.stamp``) more than ``future_tolerance_s`` ahead of the wall clock is rejected;
+    every float of a deserialised CDR message must be finite and within ``max_abs_value``,
+    or within the first of ``value_bounds`` whose key expression matches the key.
     """
 
     allow: tuple[str, ...] = ("**",)
@@ -323,9 +354,16 @@ class IngressOptions:
     default_rate: RateRule | None = None
     accel: AccelLimits = field(default_factory=AccelLimits)
     cdr_representations: tuple[int, ...] = (0x0000, 0x0001)
+    future_tolerance_s: float = 1.0
+    max_abs_value: float = DEFAULT_MAX_ABS_VALUE
+    value_bounds: tuple[ValueBound, ...] = ()
 
     def __post_init__(self) -> None:
         _check_common("ingress", self.allow, self.max_payload_bytes)
+        _check_positive("ingress.future_tolerance_s", self.future_tolerance_s, allow_zero=True)
+        _check_positive("ingress.max_abs_value", self.max_abs_value)
+        if isinstance(self.value_bounds, ValueBound) or not all(isinstance(b, ValueBound) for b in self.value_bounds):
+            raise ConfigError("ingress.value_bounds", self.value_bounds, "a tuple of ValueBound")
         for rep in self.cdr_representations:
             if not 0 <= rep <= 0xFFFF:
                 raise ConfigError("ingress.cdr_representations", rep, "16-bit identifiers")

@@ -6,9 +6,16 @@ is counted under its reason in :meth:`Ingress.stats` (the bridge keeps running):
 1. ``delete``        -- a Zenoh DELETE, not data;
 2. ``not_allowed``   -- the key matches none of ``IngressOptions.allow``;
 3. ``oversized``     -- more than ``max_payload_bytes`` (accel: ``accel.max_json_bytes``);
-4. ``rate_limited``  -- the key's token bucket is empty;
+4. ``rate_limited``  -- the bucket of the rule (or allow-list entry) matching the key is
+   empty: budgets belong to key expressions, so spreading a flood over many keys buys nothing;
 5. decoding: for CDR ``too_short``, ``bad_cdr_header``, ``deserialize_failed``
-   (see :mod:`.cdr`); for accelerometer JSON the reasons of :mod:`.accel`.
+   (see :mod:`.cdr`); for accelerometer JSON the reasons of :mod:`.accel`;
+6. values (:mod:`.values`, the rules of :mod:`liftsim_ros.monitors.input_checks`):
+   ``future`` (a stamp ahead of the wall clock beyond ``future_tolerance_s``),
+   ``sec_range`` / ``nanosec_range`` (a time field no ROS Time can hold), and for a
+   deserialised CDR message ``non_finite`` / ``out_of_range`` (a float that is NaN, inf,
+   above ``max_abs_value`` or outside the key's ``value_bounds``). Without a deserialiser
+   a CDR payload is only checked as far as step 5.
 
 Callbacks run on a Zenoh thread: keep them short (a ROS publish, a queue put).
 An exception in a callback is counted as ``callback_errors`` and swallowed.
@@ -32,6 +39,7 @@ from liftsim_ros.bridge.config import IngressOptions
 from liftsim_ros.bridge.keys import KeyAllowList, validate_key_expr
 from liftsim_ros.bridge.ratelimit import Clock, KeyRateLimiter
 from liftsim_ros.bridge.stats import BridgeStats
+from liftsim_ros.bridge.values import check_message, check_sample_stamp
 from liftsim_ros.errors import ConfigError
 
 __all__ = ["CdrMessage", "ImuSample", "Ingress"]
@@ -54,11 +62,18 @@ class Ingress:
         session: zenoh.Session,
         options: IngressOptions | None = None,
         clock: Clock = time.monotonic,
+        wall_clock_ns: Callable[[], int] = time.time_ns,
     ):
         self.options = options or IngressOptions()
         self._session = session
+        self._wall_clock_ns = wall_clock_ns
+        self._future_tol_ns = round(self.options.future_tolerance_s * 1e9)
+        self._bounds = tuple((zenoh.KeyExpr(b.key_expr), (float(b.lo), float(b.hi))) for b in self.options.value_bounds)
         self._allow = KeyAllowList(self.options.allow, "ingress.allow")
-        self._limiter = KeyRateLimiter(self.options.rates, self.options.default_rate, clock)
+        # budgets per rule / allow-list entry, not per concrete key: key rotation buys nothing
+        self._limiter = KeyRateLimiter(
+            self.options.rates, self.options.default_rate, clock, scope="rule", entries=self.options.allow
+        )
         self._stats = BridgeStats("ingress")
         self._lock = threading.Lock()
         self._subscribers: list[zenoh.Subscriber[None]] = []
@@ -90,8 +105,28 @@ class Ingress:
         except CdrRejected as exc:
             self._stats.reject(exc.reason, key, exc.detail)
             return None
+        if value is not None:
+            verdict = check_message(
+                value,
+                self._wall_clock_ns(),
+                tolerance_ns=self._future_tol_ns,
+                max_abs=self.options.max_abs_value,
+                bound=self._bound_for(key),
+            )
+            if not verdict.accepted:
+                self._stats.reject(verdict.code, key, verdict.message)
+                return None
         self._stats.ok(key, len(payload))
         return CdrMessage(key, payload, value)
+
+    def _bound_for(self, key: str) -> tuple[float, float] | None:
+        if not self._bounds:
+            return None
+        try:
+            ke = zenoh.KeyExpr(key)
+        except zenoh.ZError:
+            return None
+        return next((b for expr, b in self._bounds if expr.includes(ke)), None)
 
     def accept_accel(self, key: str, payload: bytes) -> ImuSample | None:
         """Gate + the accelerometer JSON schema; the sample, or None when rejected."""
@@ -102,6 +137,10 @@ class Ingress:
             sample = parse_accel_json(payload, self.options.accel, key)
         except SampleRejected as exc:
             self._stats.reject(exc.reason, key, exc.detail)
+            return None
+        verdict = check_sample_stamp(sample.stamp_ns, self._wall_clock_ns(), self._future_tol_ns)
+        if not verdict.accepted:  # never forwarded, so never a validator's reference downstream
+            self._stats.reject(verdict.code, key, verdict.message)
             return None
         self._track_seq(key, sample.seq)
         self._stats.ok(key, len(payload))

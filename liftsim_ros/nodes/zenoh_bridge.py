@@ -13,7 +13,10 @@ egress: egress_topics ("topic" or "topic=pkg/msg/Type"), egress_json_topics + js
 ingress: accel_key ("" = off) -> accel_topic (sensor_msgs/Imu), accel_max_abs_m_s2,
 accel_max_json_bytes; ingress_cdr ("key_expr=topic=pkg/msg/Type"), ingress_cdr_validate
 (deserialise before republishing), ingress_allow ([] = everything subscribed),
-ingress_rates, ingress_max_payload_bytes. Empty strings in a list are ignored (``[""]`` is
+ingress_rates (one budget per rule, shared by every key it matches), ingress_max_payload_bytes,
+ingress_future_tolerance_s (stamps further ahead of the wall clock are rejected),
+ingress_max_abs_value and ingress_value_bounds ("key_expr=lo=hi": every float of a CDR
+message on those keys in [lo, hi]). Empty strings in a list are ignored (``[""]`` is
 an empty list: ROS cannot type ``[]``).
 
 Egress subscriptions are raw (CDR bytes go out unchanged). Ingress callbacks run on Zenoh
@@ -53,6 +56,7 @@ from liftsim_ros.bridge import (
     TlsOptions,
     TwinBridge,
     UsrPwdAuth,
+    ValueBound,
     topic_to_key,
 )
 from liftsim_ros.errors import ConfigError
@@ -70,7 +74,8 @@ DEFAULTS: dict[str, Any] = {
     "egress_rates": _SA, "egress_max_payload_bytes": 1 << 20,
     "accel_key": "{ns}/sensors/accel/**", "accel_topic": "/building/sway/accel", "accel_max_abs_m_s2": 50.0,
     "accel_max_json_bytes": 1024, "ingress_cdr": _SA, "ingress_cdr_validate": True, "ingress_allow": _SA,
-    "ingress_rates": _SA, "ingress_max_payload_bytes": 1 << 20,
+    "ingress_rates": _SA, "ingress_max_payload_bytes": 1 << 20, "ingress_future_tolerance_s": 1.0,
+    "ingress_max_abs_value": 1.0e6, "ingress_value_bounds": _SA,
     **{f"tls_{k}": "" for k in _TLS}, "tls_enable_mtls": False, "tls_verify_name_on_connect": True,
     "auth_user": "", "auth_password_file": "", "auth_dictionary_file": "",
 }  # fmt: skip
@@ -145,8 +150,19 @@ def bridge_options(p: dict[str, Any]) -> BridgeOptions:
                            max_payload_bytes=int(p["egress_max_payload_bytes"]))  # fmt: skip
     limits = AccelLimits(max_json_bytes=int(p["accel_max_json_bytes"]),
                          max_abs_accel_m_s2=float(p["accel_max_abs_m_s2"]))  # fmt: skip
+    bounds = []
+    for item in p["ingress_value_bounds"]:
+        parts = str(item).split("=")
+        try:
+            if len(parts) != 3:
+                raise ValueError("three parts")
+            bounds.append(ValueBound(ke(parts[0]), float(parts[1]), float(parts[2])))
+        except ValueError as exc:
+            raise ConfigError("ingress_value_bounds", item, f"key_expr=lo=hi with numbers lo <= hi ({exc})") from None
     ingress = IngressOptions(allow=tuple(map(ke, p["ingress_allow"] or ["**"])), rates=rates("ingress_rates"),
-                             max_payload_bytes=int(p["ingress_max_payload_bytes"]), accel=limits)  # fmt: skip
+                             max_payload_bytes=int(p["ingress_max_payload_bytes"]), accel=limits,
+                             future_tolerance_s=float(p["ingress_future_tolerance_s"]),
+                             max_abs_value=float(p["ingress_max_abs_value"]), value_bounds=tuple(bounds))  # fmt: skip
     return BridgeOptions(session=session, namespace=ns, egress=egress, ingress=ingress)
 
 
