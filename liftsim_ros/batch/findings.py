@@ -23,7 +23,7 @@ the car's trips took).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -288,6 +288,42 @@ class Findings:
         return "\n".join(lines)
 
 
+def _m(x: float, signed: bool = False) -> str:
+    return "-" if not math.isfinite(x) else (f"{x:+.3f}" if signed else f"{x:.3f}")
+
+
+def comparison_rows(runs: Sequence[tuple[str, RunSummary]]) -> list[list[str]]:
+    """The comparison table of runs (first = the reference): a header row, then one row per figure.
+
+    The console and the HTML report print these same strings.
+    """
+    ref = runs[0][1]
+    rows = [["", *(label for label, _ in runs)]]
+
+    def row(name: str, cell: Callable[[RunSummary], str]) -> None:
+        rows.append([name, *(cell(r) for _, r in runs)])
+
+    row("contact events (all ropes)", lambda r: str(r.contacts))
+    row("ropes that touched", lambda r: f"{r.ropes_hit} of {r.ropes_monitored}")
+    row("worst penetration, displacement - clearance (m)", lambda r: _m(r.worst_penetration_m) if
+        r.worst_penetration_m > 0 else "none")  # fmt: skip
+    row("smallest margin of a rope that stayed clear (m)", lambda r: _m(r.smallest_margin_m))
+    row("time at ERROR, summed over ropes (s)", lambda r: f"{r.time_in_contact_s:.1f}")
+    row("trip time, first departure to last arrival (s)", lambda r: f"{r.trip_time_s:.1f}")
+    row("trip time lost against the first run (s)", lambda r: "-" if r is ref else
+        f"{r.trip_time_s - ref.trip_time_s:+.1f}")  # fmt: skip
+    row("car at the end (m)", lambda r: f"{r.end_height_m:.1f}")
+    return rows
+
+
+def format_table(rows: Sequence[Sequence[str]]) -> str:
+    """Rows of strings as aligned console text (first column left, the others right)."""
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return "\n".join(
+        "  ".join(c.ljust(widths[0]) if i == 0 else c.rjust(widths[i]) for i, c in enumerate(r)) for r in rows
+    )
+
+
 def _and(words: list[str]) -> str:
     return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " and " + words[-1]
 
@@ -455,7 +491,9 @@ __all__ = [
     "ResonanceEpisode",
     "RunSummary",
     "Status",
+    "comparison_rows",
     "findings_from_statuses",
+    "format_table",
     "read_findings",
     "trip_time",
 ]

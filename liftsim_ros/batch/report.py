@@ -156,7 +156,19 @@ def _worst_points(rope: RopeRecord) -> np.ndarray:
     return np.argmax(peak, axis=1)
 
 
-def plot_displacement(rope: RopeRecord, env: dict[str, np.ndarray], out: Path, rep: Report) -> None:
+def _clearance_of(clearances: Any, section: str) -> Any:
+    """The section's :class:`SectionClearance` (None: no clearances given, or the section is not monitored)."""
+    if clearances is None:
+        return None
+    try:
+        return clearances.of(section)
+    except KeyError:
+        return None
+
+
+def plot_displacement(
+    rope: RopeRecord, env: dict[str, np.ndarray], out: Path, rep: Report, clearances: Any = None
+) -> None:
     plt = _plt()
     k_w = _worst_points(rope)
     n_p = rope.rel_m.shape[3]
@@ -174,21 +186,31 @@ def plot_displacement(rope: RopeRecord, env: dict[str, np.ndarray], out: Path, r
             )
         ax.plot(rope.t_s, rope.rel_m[:, 0, i, k], color="tab:blue", lw=1.1, label="in-plane V − ξ")
         ax.plot(rope.t_s, rope.rel_m[:, 1, i, k], color="tab:orange", lw=1.1, label="out-of-plane W − ξ")
+        c = _clearance_of(clearances, sec)
+        if c is not None:
+            for value, colour, name in ((c.in_plane_m, "tab:blue", "in-plane"), (c.out_of_plane_m, "tab:orange",
+                                                                               "out-of-plane")):  # fmt: skip
+                ax.axhline(value, color=colour, ls="--", lw=1.0, label=f"± {name} clearance ({value:g} m)")
+                ax.axhline(-value, color=colour, ls="--", lw=1.0)
+            for value, name in ((c.neighbour_rope_m, "neighbour rope"), (c.travelling_cable_m, "travelling cable")):
+                if value is not None:
+                    ax.axhline(value, color="tab:red", ls=":", lw=1.0, label=f"{name} gap ({value:g} m, radial)")
+                    ax.axhline(-value, color="tab:red", ls=":", lw=1.0)
         ax.set_ylabel("m")
         ax.set_title(
             f"{TITLES[sec]}: point {k}/{n_p - 1} along the section (worst), now at z = {rope.z_m[-1, i, k]:.0f} m",
             fontsize=10,
         )
         ax.grid(alpha=0.3)
-        if i == 0:
-            ax.legend(loc="upper right", fontsize=8, ncol=3)
+        ax.legend(loc="upper right", fontsize=7, ncol=3)
     axes[-1].set_xlabel("sim time (s)")
-    fig.suptitle("Rope displacement relative to the shaft walls at the worst point of each section")
+    title = "Rope displacement relative to the shaft walls at the worst point of each section"
+    fig.suptitle(title + ("; dashed: the clearances (beyond them the rope touches)" if clearances else ""))
     fig.tight_layout()
     _save(fig, out / "displacement.png", rep)
 
 
-def plot_envelopes(rope: RopeRecord, out: Path, rep: Report) -> None:
+def plot_envelopes(rope: RopeRecord, out: Path, rep: Report, clearances: Any = None) -> None:
     plt = _plt()
     fig, axes = plt.subplots(1, 4, figsize=(13, 6), sharey=True)
     grid = np.arange(math.floor(float(np.min(rope.z_m))), math.ceil(float(np.max(rope.z_m))) + 1.0, 1.0)
@@ -205,13 +227,24 @@ def plot_envelopes(rope: RopeRecord, out: Path, rep: Report) -> None:
                 a = np.abs(np.interp(grid[inside], zs, rope.rel_m[k, p, i, order]))
                 env[inside] = np.fmax(env[inside], a)
             ax.plot(env, grid, color=colour, lw=1.4, label=PLANE_TITLES[plane])
+        c = _clearance_of(clearances, sec)
+        if c is not None:
+            ax.axvline(c.in_plane_m, color="tab:blue", ls="--", lw=1.0, label=f"in-plane clearance {c.in_plane_m:g} m")
+            ax.axvline(c.out_of_plane_m, color="tab:orange", ls="--", lw=1.0,
+                       label=f"out-of-plane clearance {c.out_of_plane_m:g} m")  # fmt: skip
+            for value, name in ((c.neighbour_rope_m, "neighbour rope"), (c.travelling_cable_m, "travelling cable")):
+                if value is not None:
+                    ax.axvline(value, color="tab:red", ls=":", lw=1.0, label=f"{name} gap {value:g} m (radial)")
+            ax.legend(loc="lower right", fontsize=7)
         ax.set_title(TITLES[sec], fontsize=10)
         ax.set_xlabel("max |V − ξ| (m)")
         ax.grid(alpha=0.3)
         ax.set_xlim(left=0.0)
     axes[0].set_ylabel("height above the bottom landing (m)")
-    axes[0].legend(loc="best", fontsize=8)
-    fig.suptitle("Envelopes along the ropes: largest displacement relative to the walls at each height")
+    if clearances is None:
+        axes[0].legend(loc="best", fontsize=8)
+    fig.suptitle("Envelopes along the ropes: largest displacement relative to the walls at each height"
+                 + ("; dashed: the clearances" if clearances is not None else ""))  # fmt: skip
     fig.tight_layout()
     _save(fig, out / "envelopes.png", rep)
 
@@ -297,10 +330,54 @@ def plot_frequencies(
     _save(fig, out / "frequencies.png", rep)
 
 
+def _merge_levels(series: list[list[tuple[float, int]]]) -> list[tuple[float, int]]:
+    """The worst of several level step series at every time any of them reports."""
+    events = sorted((t, k, lv) for k, pts in enumerate(series) for t, lv in pts)
+    now = [0] * len(series)
+    out: list[tuple[float, int]] = []
+    for t, k, lv in events:
+        now[k] = lv
+        worst = max(now)
+        if out and out[-1][0] == t:
+            out[-1] = (t, worst)
+        else:
+            out.append((t, worst))
+    return out
+
+
+def monitor_rows(levels: dict[str, list[tuple[float, int]]]) -> dict[str, list[tuple[float, int]]]:
+    """One row per rope and monitor for the monitor plot, then one per node.
+
+    ``impact_monitor: <section>`` becomes ``impact: <rope>``; the resonance monitor's planes of a
+    rope merge into one ``resonance: <rope>`` row (the worse plane at each time); ``/twin/risk``
+    rows are shown only where ``/diagnostics`` has no status for that rope (they carry the same
+    levels); the monitors' parent statuses are summaries of the rows and are left out.
+    """
+    ropes = (*SECTIONS, "car_side")
+    rows: dict[str, list[tuple[float, int]]] = {}
+    for k, rope in enumerate(ropes):
+        title = TITLES.get(rope, "car side (coupled)")
+        impact = levels.get(f"impact_monitor: {rope}") or levels.get(f"risk: impact/{rope}/level")
+        if impact:
+            rows[f"{k} impact: {title}"] = impact
+        planes = [levels.get(f"resonance_monitor: {rope}/{pl}") or levels.get(f"risk: resonance/{rope}/{pl}/level")
+                  for pl in PLANES]  # fmt: skip
+        found = [pts for pts in planes if pts]
+        if found:
+            rows[f"{k} resonance: {title}"] = _merge_levels(found)
+    skip = {"impact_monitor", "resonance_monitor"}
+    for name, pts in levels.items():
+        if name.startswith(("risk:", "impact_monitor: ", "resonance_monitor: ")) or name in skip:
+            continue
+        rows[f"9 {name}"] = pts
+    return rows
+
+
 def plot_monitors(levels: dict[str, list[tuple[float, int]]], monitors_found: bool, out: Path, rep: Report) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(11, 1.6 + 0.45 * max(len(levels), 1)))
     names = sorted(levels)
+    shown = [n.split(" ", 1)[1] if n[:1].isdigit() and " " in n else n for n in names]
     cmap = {0: "tab:green", 1: "gold", 2: "tab:red", 3: "0.6"}
     for row, name in enumerate(names):
         pts = levels[name]
@@ -317,11 +394,11 @@ def plot_monitors(levels: dict[str, list[tuple[float, int]]], monitors_found: bo
     if uniq:
         ax.legend(uniq.values(), uniq.keys(), loc="upper right", fontsize=8, ncol=4)
     ax.set_yticks(range(len(names)))
-    ax.set_yticklabels(names, fontsize=8)
-    ax.set_ylim(-0.7, len(names) - 0.3 + 0.6)
+    ax.set_yticklabels(shown, fontsize=8)
+    ax.set_ylim(len(names) - 0.3 + 0.6, -0.7)
     ax.set_xlabel("sim time (s)")
     ax.grid(alpha=0.3, axis="x")
-    title = "Monitor and node levels over time (/diagnostics, /twin/risk)"
+    title = "Monitor levels per rope (impact: walls and neighbours; resonance: worse plane) and node health"
     if not monitors_found:
         title += (
             "\nno monitor levels recorded (resonance / impact / ride-quality monitors did not run): node health only"
@@ -381,8 +458,25 @@ def plot_ride(
     _save(fig, out / "ride_quality.png", rep)
 
 
-def make_report(bag: str | Path, out_dir: str | Path) -> Report:
-    """Write the PNGs into ``out_dir`` (created) and return them with the summary lines."""
+def _case_clearances(custom: dict[str, str]) -> Any:
+    """The clearances of the case the bag names (``liftsim.case_source``), None if there are none or it is gone."""
+    src = custom.get(bagio.KEY_CASE_SOURCE, "")
+    if not src or not Path(src).is_file():
+        return None
+    from liftsim_ros.physics.config import load_lift_case
+
+    try:
+        return load_lift_case(src).installation.clearances
+    except Exception:  # a report must not fail on a case file that changed since the run
+        return None
+
+
+def make_report(bag: str | Path, out_dir: str | Path, clearances: Any = None) -> Report:
+    """Write the PNGs into ``out_dir`` (created) and return them with the summary lines.
+
+    ``clearances`` (:class:`~liftsim_ros.physics.clearances.Clearances`) draws the clearance lines on
+    the displacement and envelope plots; None: the case named in the bag's metadata, if it can be read.
+    """
     from liftsim_ros.physics.ride_quality import format_table
 
     out = Path(out_dir)
@@ -424,8 +518,10 @@ def make_report(bag: str | Path, out_dir: str | Path) -> Report:
     car_v = np.array([d[1][1] for d in drive])
 
     if rope is not None:
-        plot_displacement(rope, env, out, rep)
-        plot_envelopes(rope, out, rep)
+        if clearances is None:
+            clearances = _case_clearances(custom)
+        plot_displacement(rope, env, out, rep, clearances)
+        plot_envelopes(rope, out, rep, clearances)
         sec, k = plot_orbit(rope, out, rep)
         rep.lines += [
             "",
@@ -477,7 +573,7 @@ def make_report(bag: str | Path, out_dir: str | Path) -> Report:
             if name.endswith("/level") and math.isfinite(value):
                 levels.setdefault(f"risk: {name}", []).append((t, round(value)))
     monitor_names = [n for n in levels if "monitor" in n or n.startswith("risk:")]
-    plot_monitors(levels, bool(monitor_names), out, rep)
+    plot_monitors(monitor_rows(levels), bool(monitor_names), out, rep)
     rep.lines += ["", "levels (worst over the run):"]
     for name in sorted(levels):
         worst = max(lv for _, lv in levels[name])
@@ -499,4 +595,4 @@ def make_report(bag: str | Path, out_dir: str | Path) -> Report:
     return rep
 
 
-__all__ = ["Report", "RopeRecord", "make_report", "ride_quality_from_imu"]
+__all__ = ["Report", "RopeRecord", "make_report", "monitor_rows", "ride_quality_from_imu"]
