@@ -19,6 +19,18 @@ NAME = "run"
 HELP = "the live twin on wall time"
 
 MONITORS = ("resonance_monitor", "impact_monitor", "ride_quality_monitor")
+#: --discovery -> ROS_AUTOMATIC_DISCOVERY_RANGE (None: leave the environment as it is)
+DISCOVERY: dict[str, str | None] = {"localhost": "LOCALHOST", "subnet": "SUBNET", "env": None}
+
+
+def apply_discovery(choice: str) -> str:
+    """Set ROS_AUTOMATIC_DISCOVERY_RANGE for ``--discovery`` (before any rclpy context); returns it."""
+    import os
+
+    value = DISCOVERY[choice]
+    if value is not None:
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = value
+    return os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "(rmw default)")
 
 
 def default_params_dir() -> Path:
@@ -42,6 +54,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-monitors", action="store_true", help="run only building_sway, drive_profile and twin")
     p.add_argument("--domain-id", type=bounded_int(0, DOMAIN_ID_MAX), default=None,
                    help=f"ROS domain id, 0..{DOMAIN_ID_MAX} (default: ROS_DOMAIN_ID)")
+    p.add_argument("--discovery", choices=tuple(DISCOVERY), default="localhost",
+                   help="DDS discovery range: localhost (default: nothing leaves this host), subnet (the "
+                   "LAN may see and drive the twin), env (keep ROS_AUTOMATIC_DISCOVERY_RANGE as set)")
     p.add_argument("--status-every", type=bounded_float(0.1, 3600.0, unit="s"), default=5.0,
                    help="seconds between status lines")
     add_view_arguments(p)
@@ -60,13 +75,15 @@ def build_params(args: argparse.Namespace) -> dict[str, dict[str, object]]:
 
 
 def run(args: argparse.Namespace) -> int:
+    discovery = apply_discovery(getattr(args, "discovery", "localhost"))  # before rclpy loads
     from liftsim_ros.nodes.graph import CORE_NODES, Graph
     from liftsim_ros.nodes.messages import LEVEL_NAMES
 
     nodes = list(CORE_NODES) + ([] if args.no_monitors else [n for n in MONITORS if available(n)]) + view_nodes(args)
     pdir = Path(args.params_dir)
     files = [str(pdir / f"{n}.yaml") for n in nodes if (pdir / f"{n}.yaml").is_file()]
-    print(f"liftsim run: nodes {', '.join(nodes)}; params {', '.join(Path(f).name for f in files) or '-'}", flush=True)
+    print(f"liftsim run: nodes {', '.join(nodes)}; params {', '.join(Path(f).name for f in files) or '-'}; "
+          f"DDS discovery {discovery}", flush=True)
     t_start = time.monotonic()
     with Graph(nodes, use_sim_time=False, params=build_params(args), param_files=files, domain_id=args.domain_id) as g:
         twin = g["twin"]
