@@ -226,7 +226,7 @@ class Findings:
             )
         s = self.summary()
         return (
-            f"no rope reached an obstacle on this trip ({n} ropes monitored); smallest margin "
+            f"no rope reached an obstacle on this trip ({n} rope{'s' if n != 1 else ''} monitored); smallest margin "
             f"{s.smallest_margin_m:.3f} m ({s.smallest_margin_rope})"
         )
 
@@ -343,9 +343,9 @@ class _CarHeight:
         return float(np.interp(t_s, self.t, self.h)) if self.t.size else math.nan
 
 
-def trip_time(heights: tuple[np.ndarray, np.ndarray], v_moving_m_s: float = 0.01) -> tuple[float, float]:
+def trip_time(heights: tuple[ArrayLike, ArrayLike], v_moving_m_s: float = 0.01) -> tuple[float, float]:
     """(first departure to last arrival of the car in s, or nan if it never moved; final height m)."""
-    t, h = heights
+    t, h = np.asarray(heights[0], dtype=float), np.asarray(heights[1], dtype=float)
     if t.size < 2:
         return math.nan, float(h[-1]) if h.size else math.nan
     v = np.gradient(h, t)
