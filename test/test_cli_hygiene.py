@@ -39,6 +39,8 @@ BAD_ARGUMENTS = [
     (["simulate", "--duration", "1e12"], "--duration"),
     (["simulate", "--modes", "0"], "--modes"),
     (["simulate", "--speed", "nan"], "--speed"),
+    (["simulate", "--speed", "1e-9"], "--speed"),  # a vertical trip of years
+    (["simulate", "--jerk", "0"], "--jerk"),
     (["resim", "/no/such/bag"], "bag"),
     (["resim", ".", "--rate", "-1"], "--rate"),
     (["run", "--trips", "abc"], "--trips"),
@@ -47,7 +49,7 @@ BAD_ARGUMENTS = [
     (["run", "--domain-id", "999"], "--domain-id"),
     (["run", "--sway-source", "bogus"], "--sway-source"),
     (["run", "--status-every", "0"], "--status-every"),
-    (["demo", "--speed", "0"], "--speed"),
+    (["demo", "--speed", "0.01"], "--speed"),
     (["demo", "--domain", "x"], "--domain"),
     (["replay", ".", "--rate", "0"], "--rate"),
     (["replay", ".", "--clock", "-5"], "--clock"),
@@ -252,6 +254,17 @@ def test_bad_yaml_through_the_cli_is_one_line(
         assert "Traceback" not in err and err.count("\n") == 1, err
         assert err.startswith(f"liftsim {command}: error: {f}"), err
         assert not (tmp_path / f"out-{command}").exists()
+
+
+def test_frames_cap_stops_a_run_of_hours_before_it_starts(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from liftsim_ros.commands.simulate import MAX_FRAMES
+
+    out = tmp_path / "long"
+    assert cli.main(["simulate", "--duration", "3600", "--rate", "2000", "--quiet", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert f"{3600 * 2000:.3g} frames; at most {MAX_FRAMES:g} per run" in err
+    assert not out.exists()
 
 
 def test_parsed_values_are_finite() -> None:

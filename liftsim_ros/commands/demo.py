@@ -32,8 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=new_path, default=None, help="bag directory (default bags/demo-<stamp>)")
     p.add_argument("--duration", type=bounded_float(0.0, 3600.0, lo_open=True, unit="s"), default=None,
                    help="sim seconds, at most 3600 (default: the round trip + 2 s)")
-    p.add_argument("--speed", type=bounded_float(0.0, 25.0, lo_open=True, unit="m/s"), default=4.0,
-                   help="rated speed of the round trip, (0, 25] m/s (default 4)")
+    p.add_argument("--speed", type=bounded_float(0.5, 25.0, unit="m/s"), default=4.0,
+                   help="rated speed of the round trip, 0.5..25 m/s (default 4; slower trips take hours)")
     p.add_argument("--domain", type=bounded_int(0, DOMAIN_ID_MAX), default=None,
                    help=f"DDS domain, 0..{DOMAIN_ID_MAX} (default: 100 + pid %% 100)")
     p.add_argument("--no-report", action="store_true", help="skip the report plots")

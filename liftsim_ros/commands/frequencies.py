@@ -13,7 +13,7 @@ if TYPE_CHECKING:
     from liftsim_ros.physics.modes import ResonanceMap
 
 #: the most car positions of a map (the eigen-analysis runs once per position)
-MAX_HEIGHTS = 5000
+MAX_HEIGHTS = 2000
 
 TITLES = {
     "susp_car": "suspension, car side",

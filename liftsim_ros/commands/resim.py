@@ -43,7 +43,13 @@ def run(args: argparse.Namespace) -> int:
     from liftsim_ros.batch import bagio
     from liftsim_ros.batch.progress import ProgressBar
     from liftsim_ros.batch.runner import BatchOptions, resimulate
-    from liftsim_ros.commands.simulate import case_custom_data, check_out, default_out, load_case_with_modes
+    from liftsim_ros.commands.simulate import (
+        case_custom_data,
+        check_frames,
+        check_out,
+        default_out,
+        load_case_with_modes,
+    )
     from liftsim_ros.nodes.messages import NS_PER_S
     from liftsim_ros.physics.config import LiftCase, default_case_path
 
@@ -67,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
     )
     opts = BatchOptions(duration_s=args.duration, rate_hz=args.rate, forecast=not args.no_forecast)
     t_end = rec.end_ns / NS_PER_S if args.duration is None else min(args.duration, rec.end_ns / NS_PER_S)
+    check_frames(t_end, args.rate)
     bar = ProgressBar(t_end, "resim", stream=None if args.quiet else sys.stderr)
     custom = case_custom_data(case, opts.marker_magnify)
     custom["liftsim.resim_of"] = str(args.bag)

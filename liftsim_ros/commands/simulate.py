@@ -17,6 +17,11 @@ from liftsim_ros.commands.argtypes import bounded_float, bounded_int, existing_p
 #: longest batch run, sim s, and highest output rate, Hz: the bounds that keep a command finite
 MAX_DURATION_S = 3600.0
 MAX_RATE_HZ = 2000.0
+#: most output frames (sim duration x rate) one batch run writes: the product is bounded too,
+#: so no combination of --duration, --rate and a slow trip runs for hours
+MAX_FRAMES = 1_000_000
+#: slowest drive limits of a vertical-model trip (a slower trip would take hours of sim time)
+MIN_DRIVE = 0.05
 #: Galerkin modes per section a batch run takes
 MAX_MODES = 16
 DURATION = bounded_float(0.0, MAX_DURATION_S, lo_open=True, unit="s")
@@ -53,12 +58,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-forecast", action="store_true", help="do not run the forecast on the plan")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     g = p.add_argument_group("vertical-model trip (config with vertical_model)")
-    g.add_argument("--speed", type=bounded_float(0.0, 25.0, lo_open=True, unit="m/s"), default=1.0,
-                   help="rated speed, (0, 25] m/s (default 1.0)")
-    g.add_argument("--accel", type=bounded_float(0.0, 5.0, lo_open=True, unit="m/s^2"), default=0.8,
-                   help="acceleration limit, (0, 5] m/s^2 (default 0.8)")
-    g.add_argument("--jerk", type=bounded_float(0.0, 20.0, lo_open=True, unit="m/s^3"), default=1.0,
-                   help="jerk limit, (0, 20] m/s^3 (default 1.0)")
+    g.add_argument("--speed", type=bounded_float(MIN_DRIVE, 25.0, unit="m/s"), default=1.0,
+                   help=f"rated speed, {MIN_DRIVE:g}..25 m/s (default 1.0)")
+    g.add_argument("--accel", type=bounded_float(MIN_DRIVE, 5.0, unit="m/s^2"), default=0.8,
+                   help=f"acceleration limit, {MIN_DRIVE:g}..5 m/s^2 (default 0.8)")
+    g.add_argument("--jerk", type=bounded_float(MIN_DRIVE, 20.0, unit="m/s^3"), default=1.0,
+                   help=f"jerk limit, {MIN_DRIVE:g}..20 m/s^3 (default 1.0)")
 
 
 def default_out(prefix: str) -> str:
@@ -95,6 +100,19 @@ def case_custom_data(case: object, magnify: float) -> dict[str, str]:
     return data
 
 
+def check_frames(duration_s: float, rate_hz: float) -> None:
+    """ConfigError when a run would write more than :data:`MAX_FRAMES` frames (it would take hours)."""
+    from liftsim_ros.errors import ConfigError
+
+    frames = duration_s * rate_hz
+    if frames > MAX_FRAMES:
+        raise ConfigError(
+            "--rate x --duration",
+            f"{duration_s:g} s x {rate_hz:g} Hz",
+            f"{frames:.3g} frames; at most {MAX_FRAMES:g} per run (lower --rate or --duration)",
+        )
+
+
 def load_case_with_modes(path: str, modes: int | None) -> object:
     from liftsim_ros.errors import ConfigError
     from liftsim_ros.physics.config import load_lift_case
@@ -123,6 +141,7 @@ def run(args: argparse.Namespace) -> int:
     assert isinstance(case, LiftCase)
     opts = BatchOptions(duration_s=args.duration, rate_hz=args.rate or 100.0, forecast=not args.no_forecast)
     duration = run_duration_s(case, opts, case_plan(case, opts.start_delay_s))
+    check_frames(duration, opts.rate_hz)
     bar = ProgressBar(duration, "simulate", stream=None if args.quiet else sys.stderr)
     with ContractBag(out, case_custom_data(case, opts.marker_magnify)) as bag:
         summary = simulate(case, opts, bag.write, bar.update)
@@ -152,6 +171,15 @@ def run_vertical(args: argparse.Namespace, path: str, out: str) -> int:
         duration_s=args.duration,
         rate_hz=args.rate or 500.0,
     )
+    from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
+
+    trip = SCurveTrip.plan(
+        0.0,
+        params.installation.travel_m,
+        DriveLimits(opts.v_max_m_s, opts.a_max_m_s2, opts.j_max_m_s3),
+        opts.start_delay_s,
+    )
+    check_frames(opts.duration_s or trip.t_end_s + opts.settle_s, opts.rate_hz)
     bar = ProgressBar(1.0, "simulate (vertical)", stream=None if args.quiet else sys.stderr)
     custom = {
         bagio.KEY_KIND: "vertical",
@@ -169,14 +197,6 @@ def run_vertical(args: argparse.Namespace, path: str, out: str) -> int:
                 first = False
             bar.update(min(t, bar.t_end_s))
 
-        from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
-
-        trip = SCurveTrip.plan(
-            0.0,
-            params.installation.travel_m,
-            DriveLimits(opts.v_max_m_s, opts.a_max_m_s2, opts.j_max_m_s3),
-            opts.start_delay_s,
-        )
         bar.t_end_s = opts.duration_s or trip.t_end_s + opts.settle_s
         summary = simulate_vertical(params, opts, bag.write, progress)
         bar.close()
