@@ -42,7 +42,7 @@ from liftsim_ros.monitors.sway_operation import RiskSummary
 from liftsim_ros.physics.config import LiftCase
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip, Stationary
 from liftsim_ros.physics.twin_core import TwinCore
-from liftsim_ros.study.policies import Command, Observation, Policy, PolicyContext
+from liftsim_ros.study.policies import Command, Observation, Policy, PolicyContext, smallest_margin_m
 from liftsim_ros.study.traffic import CollectiveControl, Passenger, TrafficSpec, generate_calls
 
 MODE_CODE = {"normal": 0, "reduced": 1, "parked": 2, "held": 3}
@@ -89,7 +89,10 @@ class CaseResult:
 
 
 class CaseSim:
-    """A case you can run to the end (:meth:`run`) or step (:meth:`step_to`, used by the gym API)."""
+    """A case you can run to the end (:meth:`run`) or step (:meth:`step_to`, used by the gym API).
+
+    ``calls``: the passengers (default: :func:`~.traffic.generate_calls` from ``traffic``).
+    """
 
     def __init__(
         self,
@@ -98,6 +101,7 @@ class CaseSim:
         traffic: TrafficSpec,
         policy: Policy,
         opts: CaseOptions | None = None,
+        calls: list[Passenger] | None = None,
     ):
         self.case, self.storm, self.policy = case, storm, policy
         self.opts = opts or CaseOptions()
@@ -106,7 +110,11 @@ class CaseSim:
         self.traffic = traffic.validated(n)
         self.ctx = PolicyContext.of(case, self.opts.n_points)
         policy.reset(self.ctx)
-        self.calls = generate_calls(self.traffic, n, self.opts.duration_s)
+        self.calls = (
+            sorted(calls, key=lambda p: p.t_arrive_s)
+            if calls is not None
+            else generate_calls(self.traffic, n, self.opts.duration_s)
+        )
         self._next_call = 0
         self.ctrl = CollectiveControl(n, self.traffic)
         start = self.traffic.lobby if self.opts.start_floor is None else self.opts.start_floor
@@ -313,7 +321,7 @@ class CaseSim:
             for i in range(n)
         }
         statuses = self.impact.update(t, envelope)
-        self.margin_now = min((st.margin_m for st in statuses), default=math.inf)
+        self.margin_now = smallest_margin_m(self.ctx.clearances, snap.worst_m, snap.radial_m)
         self.min_margin = min(self.min_margin, self.margin_now)
         amp = float(snap.worst_m.max())
         self._step_amp = max(self._step_amp, amp)

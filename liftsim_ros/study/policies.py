@@ -245,21 +245,28 @@ class SwayOperationPolicy(Policy):
         return Command(d.mode, self._speed, self._park, d.reason)
 
 
-def _margin(ctx: PolicyContext, worst_m: np.ndarray) -> float:
-    """Smallest clearance − predicted worst over sections and planes (radial vs rope/cable gaps)."""
+def smallest_margin_m(clearances: Clearances, worst_m: np.ndarray, radial_m: np.ndarray) -> float:
+    """Smallest clearance − displacement (m) over sections and directions: in-plane and out-of-plane
+    ``worst_m`` (shape (2, n_sections)) against the walls, ``radial_m`` (n_sections,) against the
+    neighbouring rope and the travelling cable (the impact monitor's comparisons)."""
     from liftsim_ros.contract import SECTIONS
 
     best = math.inf
     for i, sec in enumerate(SECTIONS[: worst_m.shape[1]]):
-        c = ctx.clearances.of(sec)
+        c = clearances.of(sec)
         if c is None:
             continue
         best = min(best, c.in_plane_m - float(worst_m[0, i]), c.out_of_plane_m - float(worst_m[1, i]))
-        radial = math.hypot(float(worst_m[0, i]), float(worst_m[1, i]))
         for gap in (c.neighbour_rope_m, c.travelling_cable_m):
             if gap is not None:
-                best = min(best, gap - radial)
+                best = min(best, gap - float(radial_m[i]))
     return best
+
+
+def _margin(ctx: PolicyContext, worst_m: np.ndarray) -> float:
+    """Forecast margin: per-plane worsts may come at different instants, so the radial
+    displacement is bounded by hypot(worst in-plane, worst out-of-plane) (conservative)."""
+    return smallest_margin_m(ctx.clearances, worst_m, np.hypot(worst_m[0], worst_m[1]))
 
 
 @dataclass
@@ -445,4 +452,5 @@ __all__ = [
     "SwayOperationPolicy",
     "ThresholdPolicy",
     "make_policy",
+    "smallest_margin_m",
 ]

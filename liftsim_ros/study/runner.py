@@ -331,7 +331,7 @@ def run_study(
         else:
             cluster = LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address=None, silence_logs=40, memory_limit=0,
+                dashboard_address="127.0.0.1:0", silence_logs=40, memory_limit=0,
             )  # fmt: skip
             client = Client(cluster)
         try:
