@@ -19,7 +19,9 @@ Conventions
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
 
 
 @dataclass(frozen=True)
@@ -201,6 +203,17 @@ TOPICS: tuple[Topic, ...] = (
         "virtual car accelerometer: x in-plane, y out-of-plane, z vertical specific force (includes +g)",
     ),
     Topic(
+        "/twin/car/vibration",
+        "sensor_msgs/msg/Imu",
+        "256 Hz (twin vibration_rate_hz)",
+        "m/s^2",
+        "car",
+        SENSOR_QOS,
+        "twin",
+        "the car accelerometer of /twin/car/imu on a uniform grid from the integrator's dense output, "
+        "for the ISO 18738-1 weightings (> 200 Hz); published in bursts at the twin's rate",
+    ),
+    Topic(
         "/twin/rope/markers",
         "visualization_msgs/msg/MarkerArray",
         "10 Hz",
@@ -222,15 +235,26 @@ TOPICS: tuple[Topic, ...] = (
         "under the current sway estimate; header.stamp = the plan's stamp; redone when the estimate moves",
     ),
     Topic(
-        "/twin/risk",
+        "/twin/risk/resonance",
         "sensor_msgs/msg/JointState",
-        "1 Hz",
+        "1 Hz and on level change",
         "-",
         "-",
         STATE_QOS,
-        "resonance_monitor / impact_monitor",
-        "resonance/<section>/<plane>/level (also car_side/<plane>), impact/<section>/margin_m, "
-        "impact/<section>/level (0 OK, 1 WARN, 2 ERROR); each monitor publishes its own names",
+        "resonance_monitor",
+        "<section>/<plane>/level for every monitored section and plane, then car_side/<plane>/level "
+        "(0 OK, 1 WARN, 2 ERROR); the same names in the same order in every message",
+    ),
+    Topic(
+        "/twin/risk/impact",
+        "sensor_msgs/msg/JointState",
+        "1 Hz and on level change",
+        "m, -",
+        "-",
+        STATE_QOS,
+        "impact_monitor",
+        "<section>/margin_m (clearance left, m; < 0 in contact) and <section>/level (0 OK, 1 WARN, 2 ERROR) "
+        "for every section with clearances; the same names in the same order in every message",
     ),
     Topic(
         "/twin/ride_quality",
@@ -281,6 +305,154 @@ TF_TOPICS: tuple[Topic, ...] = (
         "building->hoistway, machine_room->building_accel, car->car_imu",
     ),
 )
+
+
+# ---------------------------------------------------------------------------
+# names of the named-vector (JointState) topics
+# ---------------------------------------------------------------------------
+
+#: a well-formed name: lower-case words of [a-z0-9_] joined by "/"
+WELL_FORMED_NAME = re.compile(r"^[a-z0-9_]+(?:/[a-z0-9_]+)*$")
+CAR_SIDE = "car_side"
+
+_PLACEHOLDERS = {
+    "section": "(?P<section>" + "|".join(SECTIONS) + ")",
+    "plane": "(?P<plane>" + "|".join(PLANES) + ")",
+    "n": "(?P<n>[1-9][0-9]*)",
+}
+
+
+class MalformedName(ValueError):
+    """A name on a named-vector topic that is not a well-formed name at all."""
+
+
+@dataclass(frozen=True)
+class NamePattern:
+    """One kind of name on a topic, e.g. ``{section}/{plane}/worst_m``: ``key`` is its fixed part
+    (``worst_m``) that readers and writers refer to; ``{section}``, ``{plane}`` and ``{n}`` (a mode or
+    order number from 1) are placeholders."""
+
+    key: str
+    template: str
+    regex: re.Pattern[str] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        pat = re.escape(self.template)
+        for ph, rx in _PLACEHOLDERS.items():
+            pat = pat.replace(re.escape("{" + ph + "}"), rx)
+        object.__setattr__(self, "regex", re.compile(f"^{pat}$"))
+
+    def name(self, section: str = "", plane: str = "", n: int = 0) -> str:
+        return self.template.format(section=section, plane=plane, n=n)
+
+
+@dataclass(frozen=True)
+class ParsedName:
+    """A known name taken apart: its pattern's key and the placeholder values it carries."""
+
+    key: str
+    section: str = ""
+    plane: str = ""
+    n: int = 0
+
+
+@dataclass(frozen=True)
+class NameSchema:
+    """The names a named-vector topic may carry.
+
+    Writers build names with :meth:`name`; readers call :meth:`parse`, which returns the
+    :class:`ParsedName` of a known name, ``None`` for a well-formed name the schema does not know
+    (a newer writer's field, or an unknown section: readers skip it, so adding a name breaks no
+    reader) and raises :class:`MalformedName` for anything else.
+    """
+
+    topic: str
+    patterns: tuple[NamePattern, ...]
+
+    def pattern(self, key: str) -> NamePattern:
+        for p in self.patterns:
+            if p.key == key:
+                return p
+        raise KeyError(f"{self.topic}: no name pattern {key!r}")
+
+    def name(self, key: str, section: str = "", plane: str = "", n: int = 0) -> str:
+        return self.pattern(key).name(section, plane, n)
+
+    def names(self, key: str, sections: Iterable[str] = ("",), planes: Iterable[str] = ("",),
+              n: Iterable[int] = (0,)) -> list[str]:  # fmt: skip
+        """Names of one pattern, planes outermost, then sections, then n."""
+        p = self.pattern(key)
+        return [p.name(s, pl, k) for pl in planes for s in sections for k in n]
+
+    def parse(self, name: str) -> ParsedName | None:
+        if not isinstance(name, str) or not WELL_FORMED_NAME.match(name):
+            raise MalformedName(f"{self.topic}: name {name!r} is not a well-formed name (lower-case [a-z0-9_] words "
+                                "joined by '/')")  # fmt: skip
+        for p in self.patterns:
+            mt = p.regex.match(name)
+            if mt is not None:
+                g = mt.groupdict()
+                return ParsedName(p.key, g.get("section") or "", g.get("plane") or "", int(g.get("n") or 0))
+        return None
+
+    def known(self, names: Sequence[str], values: Sequence[float]) -> list[tuple[ParsedName, str, float]]:
+        """(parsed, name, value) of every known name; raises ValueError on a length mismatch or a
+        malformed name, skips unknown well-formed names."""
+        if len(names) != len(values):
+            raise ValueError(f"{self.topic}: {len(names)} names but {len(values)} values")
+        out = []
+        for name, value in zip(names, values, strict=True):
+            parsed = self.parse(name)
+            if parsed is not None:
+                out.append((parsed, name, float(value)))
+        return out
+
+
+def _schema(topic_name: str, *patterns: tuple[str, str]) -> NameSchema:
+    return NameSchema(topic_name, tuple(NamePattern(k, t) for k, t in patterns))
+
+
+_SECTION_PLANE = "{section}/{plane}/"
+SCHEMAS: dict[str, NameSchema] = {
+    s.topic: s
+    for s in (
+        _schema("/building/sway/state", ("plane", "{plane}")),
+        _schema(
+            "/building/sway/estimate",
+            ("freq_hz", "{plane}/freq_hz"), ("amplitude_m", "{plane}/amplitude_m"), ("valid", "valid"),
+        ),
+        _schema("/drive/encoder", ("car", "car")),
+        _schema("/twin/rope/modal_state", ("q_m", _SECTION_PLANE + "q{n}_m")),
+        _schema(
+            "/twin/rope/envelope",
+            ("worst_m", _SECTION_PLANE + "worst_m"), ("worst_z_m", _SECTION_PLANE + "worst_z_m"),
+            ("envelope_m", _SECTION_PLANE + "envelope_m"), ("radial_m", "{section}/radial_m"),
+        ),
+        _schema(
+            "/twin/rope/frequencies",
+            ("f_hz", _SECTION_PLANE + "f{n}_hz"), ("car_side_hz", CAR_SIDE + "/{plane}/f{n}_hz"),
+            ("vertical_hz", "vertical/f{n}_hz"),
+        ),
+        _schema(
+            "/twin/forecast",
+            ("worst_m", _SECTION_PLANE + "worst_m"), ("at_time_s", _SECTION_PLANE + "at_time_s"),
+            ("at_car_height_m", _SECTION_PLANE + "at_car_height_m"),
+        ),
+        _schema(
+            "/twin/risk/resonance",
+            ("level", _SECTION_PLANE + "level"), ("car_side_level", CAR_SIDE + "/{plane}/level"),
+        ),
+        _schema("/twin/risk/impact", ("margin_m", "{section}/margin_m"), ("level", "{section}/level")),
+    )
+}  # fmt: skip
+
+
+def schema(topic_name: str) -> NameSchema:
+    """The name schema of a named-vector topic."""
+    try:
+        return SCHEMAS[topic_name]
+    except KeyError:
+        raise KeyError(f"topic {topic_name!r} has no name schema in the contract") from None
 
 
 def topic(name: str) -> Topic:

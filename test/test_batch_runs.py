@@ -20,12 +20,13 @@ from liftsim_ros.io import BagReader, cdr
 from liftsim_ros.io import messages as m
 
 CONFIG = Path(__file__).resolve().parent.parent / "config"
-DURATION = "10"
-#: what the live graph (building_sway, drive_profile, twin, /clock) publishes
+DURATION = "13"  # the 20 m trip (from 1 s) has ended and rested: /twin/ride_quality is out
+#: what the live graph (building_sway, drive_profile, twin, the three monitors, /clock) publishes
 GRAPH_TOPICS = (
     "/clock", "/building/sway/displacement", "/building/sway/state", "/building/sway/estimate", "/drive/state",
-    "/drive/plan", "/twin/rope/modal_state", "/twin/car/imu", "/twin/rope/envelope", "/twin/rope/frequencies",
-    "/twin/rope/markers", "/twin/forecast", "/diagnostics", "/tf", "/tf_static",
+    "/drive/plan", "/twin/rope/modal_state", "/twin/car/imu", "/twin/car/vibration", "/twin/rope/envelope",
+    "/twin/rope/frequencies", "/twin/rope/markers", "/twin/forecast", "/twin/risk/resonance", "/twin/risk/impact",
+    "/twin/ride_quality", "/diagnostics", "/tf", "/tf_static",
 )  # fmt: skip
 INPUTS = ("/clock", "/building/sway/displacement", "/building/sway/state", "/building/sway/estimate",
           "/drive/state", "/drive/plan")  # fmt: skip
@@ -181,8 +182,9 @@ def test_report_writes_pngs_and_summary(
         assert png.is_file() and png.stat().st_size > 10_000, name
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "worst m" in text and "levels (worst over the run)" in text
-    assert "no monitor levels recorded" in text
-    assert "200 Hz" in text  # 100 Hz IMU: the ISO weighting cannot run, and the report says so
+    # the batch run ran the monitors, and the twin's 256 Hz car vibration gives the ISO 18738-1 table
+    assert "no monitor levels recorded" not in text
+    assert "200 Hz" not in text and "ISO 18738" in text
 
 
 def test_vertical_model_simulate_prints_ride_quality(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -45,7 +45,7 @@ def context() -> Iterator[Context]:
 
 
 class Probe(Node):
-    """Publishes the inputs, records /diagnostics, /twin/risk and any other output asked for."""
+    """Publishes the inputs, records /diagnostics, /twin/risk/* (as <monitor>/<name>) and any other output asked for."""
 
     def __init__(self, context: Context, extra: dict[str, type] | None = None):
         super().__init__("probe", context=context)
@@ -53,7 +53,8 @@ class Probe(Node):
         self.risk: dict[str, float] = {}
         self.got: dict[str, list[Any]] = {}
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, topic_qos("/diagnostics"))
-        self.create_subscription(JointState, "/twin/risk", self._on_risk, topic_qos("/twin/risk"))
+        for risk, prefix in (("/twin/risk/resonance", "resonance/"), ("/twin/risk/impact", "impact/")):
+            self.create_subscription(JointState, risk, lambda msg, p=prefix: self._on_risk(p, msg), topic_qos(risk))
         for topic, typ in (extra or {}).items():
             self.got[topic] = []
             self.create_subscription(typ, topic, lambda msg, t=topic: self.got[t].append(msg), topic_qos(topic))
@@ -63,8 +64,8 @@ class Probe(Node):
         for st in msg.status:
             self.diag[st.name] = st
 
-    def _on_risk(self, msg: JointState) -> None:
-        self.risk.update(m.named_values(msg))
+    def _on_risk(self, prefix: str, msg: JointState) -> None:
+        self.risk.update({prefix + k: v for k, v in m.named_values(msg).items()})
 
     def publish(self, topic: str, msg: Any) -> None:
         if topic not in self.pubs:
@@ -179,11 +180,11 @@ def test_resonance_monitor_rejects_bad_messages_without_crashing(resonance: tupl
     node, probe = resonance
     nodes = [node, probe]
     bad_nan = _freq_msg({("comp_car", "in_plane"): math.nan})
-    bad_layout = m.named_vector_msg(0, "", ["comp_car/in_plane/first_hz", "susp_car/in_plane/f1_hz"], [0.3, 0.2])
+    bad_layout = m.named_vector_msg(0, "", ["comp_car/in_plane/First hz", "susp_car/in_plane/f1_hz"], [0.3, 0.2])
     short = JointState(name=["comp_car/in_plane/f1_hz", "comp_car/in_plane/f2_hz"], position=[0.3])
     probe.publish("/twin/rope/frequencies", bad_nan)
     wait_connected(nodes, probe, ["/twin/rope/frequencies"])
-    for bad, word in ((bad_nan, "finite frequency"), (bad_layout, "must be <section>"), (short, "one value per name")):
+    for bad, word in ((bad_nan, "finite frequency"), (bad_layout, "well-formed"), (short, "one value per name")):
         assert spin_until(
             nodes, lambda w=word: w in probe.values("resonance_monitor").get("last_rejection", "")
             if "resonance_monitor" in probe.diag else False,
@@ -300,7 +301,7 @@ def test_impact_monitor_reads_installation_clearances_from_a_file(context: Conte
     f.write_text("installation:\n  clearances:\n    comp_cw: {in_plane_m: 0.5, out_of_plane_m: 0.4}\n")
     node = ImpactMonitorNode(context=context, parameter_overrides=[Parameter("clearances_file", value=str(f))])
     try:
-        assert node.monitor.sections == ("comp_cw",)
+        assert node.station.monitor.sections == ("comp_cw",)
     finally:
         node.destroy_node()
 
@@ -331,13 +332,14 @@ def test_ride_quality_monitor_publishes_the_figures_at_trip_end(context: Context
                 tk = float(t[k[0]])
                 p, v, a, j = trip.sample(tk)
                 t_ns = m.s_to_ns(tk)
-                probe.publish("/twin/car/imu", m.car_imu_msg(t_ns, (0.05 * math.sin(2 * math.pi * tk), 0.0, a)))
+                acc = (0.05 * math.sin(2 * math.pi * tk), 0.0, a)
+                probe.publish("/twin/car/vibration", m.car_vibration_msg(t_ns, acc))
                 probe.publish("/drive/state", m.drive_state_msg(t_ns, (p, v, a, j)))
                 k[0] += 1
 
-        probe.publish("/twin/car/imu", m.car_imu_msg(0, (0.0, 0.0, 0.0)))
+        probe.publish("/twin/car/vibration", m.car_vibration_msg(0, (0.0, 0.0, 0.0)))
         probe.publish("/drive/state", m.drive_state_msg(0, (0.0, 0.0, 0.0, 0.0)))
-        wait_connected(nodes, probe, ["/twin/car/imu", "/drive/state"])
+        wait_connected(nodes, probe, ["/twin/car/vibration", "/drive/state"])
         assert spin_until(nodes, lambda: bool(probe.got["/twin/ride_quality"]), timeout_s=40.0, each=feed)
         fig = m.named_values(probe.got["/twin/ride_quality"][0])
         assert fig["v_max_m_s"] == pytest.approx(2.5, rel=1e-3)
@@ -363,15 +365,15 @@ def test_sway_operation_lowers_the_speed_and_parks_at_a_safe_floor(context: Cont
     probe = Probe(context, {"/drive/speed_limit": Float64, "/drive/command": Float64})
     nodes = [node, probe]
     try:
-        risk = m.named_vector_msg(0, "", ["impact/comp_car/level", "impact/comp_car/margin_m"], [1.0, 0.1])
+        risk = m.impact_risk_msg(0, [("comp_car", 0.1, 1)])
 
         def feed() -> None:
             probe.publish("/building/sway/estimate", m.sway_estimate_msg(0, (0.30, 0.25), (0.9, 0.35), True))
             probe.publish("/drive/state", m.drive_state_msg(0, (40.0, 0.0, 0.0, 0.0)))
-            probe.publish("/twin/risk", risk)
+            probe.publish("/twin/risk/impact", risk)
 
         feed()
-        wait_connected(nodes, probe, ["/building/sway/estimate", "/drive/state", "/twin/risk"])
+        wait_connected(nodes, probe, ["/building/sway/estimate", "/drive/state", "/twin/risk/impact"])
         assert spin_until(nodes, lambda: bool(probe.got["/drive/command"]), each=feed)
         assert spin_until(nodes, lambda: any(x.data == 1.5 for x in probe.got["/drive/speed_limit"]), each=feed)
         target = probe.got["/drive/command"][0].data

@@ -166,8 +166,13 @@ def test_parse_envelope_and_forecast() -> None:
         parse_envelope(names, [math.nan, *vals[1:]])
     with pytest.raises(ConfigError, match=">= 0 m"):
         parse_envelope(names, [-0.1, *vals[1:]])
-    with pytest.raises(ConfigError, match="must be <section>"):
+    with pytest.raises(ConfigError, match="no known envelope names"):
         parse_envelope(["susp_car/in_plane/worst"], [0.1])
+    with pytest.raises(ConfigError, match="well-formed"):
+        parse_envelope([*names, "susp_car/in plane/worst_m"], [*vals, 0.1])
+    # forward compatible: a name the contract does not know (a newer twin's field, another section) is skipped
+    more = parse_envelope([*names, "susp_car/in_plane/worst_rate_m_s", "pit/in_plane/worst_m"], [*vals, 0.5, 9.0])
+    assert more == env
     names = ["susp_car/in_plane/worst_m", "susp_car/in_plane/at_time_s", "susp_car/in_plane/at_car_height_m"]
     fc = parse_forecast(names, [0.3, 12.0, 80.0])
     assert fc[("susp_car", "in_plane")] == PlaneForecast(0.3, 12.0, 80.0)

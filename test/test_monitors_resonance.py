@@ -131,15 +131,28 @@ def test_parse_frequencies_groups_and_orders_modes() -> None:
     assert fr.vertical == (1.07,)
 
 
+def test_parse_frequencies_skips_unknown_names() -> None:
+    """Forward compatible: names the contract does not know (a newer twin's fields, another section or
+    plane) are skipped; the known ones are read as before."""
+    base = parse_frequencies(["susp_car/in_plane/f1_hz", "vertical/f1_hz"], [0.3, 1.1])
+    more = parse_frequencies(
+        ["susp_car/in_plane/f1_hz", "lobby/in_plane/f1_hz", "susp_car/sideways/f1_hz", "vertical/f1_hz",
+         "vertical/f1_damping_ratio", "model/f1_hz"],
+        [0.3, 9.0, 9.0, 1.1, 0.02, 9.0],
+    )  # fmt: skip
+    assert more == base
+
+
 @pytest.mark.parametrize(
     ("names", "values", "match"),
     [
         (["susp_car/in_plane/f1_hz"], [math.nan], "finite frequency"),
         (["susp_car/in_plane/f1_hz"], [-0.2], "finite frequency"),
         (["susp_car/in_plane/f1_hz"], [0.2, 0.3], "one value per name"),
-        (["susp_car/in_plane/freq1"], [0.2], "must be <section>"),
-        (["lobby/in_plane/f1_hz"], [0.2], "section must be"),
-        (["susp_car/sideways/f1_hz"], [0.2], "plane must be"),
+        (["susp_car/in_plane/freq1"], [0.2], "no known frequency names"),
+        (["lobby/in_plane/f1_hz"], [0.2], "no known frequency names"),
+        (["susp_car/sideways/f1_hz"], [0.2], "no known frequency names"),
+        (["susp_car/in_plane/f1_hz", "Susp car/f1"], [0.2, 0.2], "well-formed"),
         (["susp_car/in_plane/f1_hz", "susp_car/in_plane/f1_hz"], [0.2, 0.2], "twice"),
         (["susp_car/in_plane/f1_hz", "susp_car/in_plane/f3_hz"], [0.2, 0.6], "without gaps"),
         ([], [], "empty"),

@@ -6,7 +6,13 @@ import pytest
 
 from liftsim_ros.errors import ConfigError
 from liftsim_ros.monitors.levels import ERROR, OK, WARN
-from liftsim_ros.monitors.sway_operation import RiskSummary, SwayOperation, SwayOperationSettings, parse_risk
+from liftsim_ros.monitors.sway_operation import (
+    RiskSummary,
+    SwayOperation,
+    SwayOperationSettings,
+    parse_impact_risk,
+    parse_resonance_risk,
+)
 from liftsim_ros.physics.config import default_case_path, load_lift_case
 from liftsim_ros.physics.modes import floors_to_avoid, resonance_map
 
@@ -80,19 +86,25 @@ def test_floors_to_avoid_of_the_thesis_case_drive_the_policy() -> None:
 
 
 def test_parse_risk() -> None:
-    r = parse_risk(
-        ["resonance/susp_car/in_plane/level", "impact/comp_cw/margin_m", "impact/comp_cw/level",
-         "resonance/car_side/out_of_plane/level"],
-        [2.0, 0.12, 1.0, 0.0],
-    )  # fmt: skip
-    assert r.resonance == {"susp_car/in_plane": 2, "car_side/out_of_plane": 0}
-    assert r.impact == {"comp_cw": 1} and r.impact_margin_m == {"comp_cw": 0.12}
-    merged = RiskSummary.clear().merged(r).merged(RiskSummary({}, {"comp_cw": 2}, {}))
+    res = parse_resonance_risk(["susp_car/in_plane/level", "car_side/out_of_plane/level"], [2.0, 0.0])
+    imp = parse_impact_risk(["comp_cw/margin_m", "comp_cw/level"], [0.12, 1.0])
+    assert res.resonance == {"susp_car/in_plane": 2, "car_side/out_of_plane": 0}
+    assert imp.impact == {"comp_cw": 1} and imp.impact_margin_m == {"comp_cw": 0.12}
+    merged = RiskSummary.clear().merged(res).merged(imp).merged(RiskSummary({}, {"comp_cw": 2}, {}))
     assert merged.max_impact() == 2 and merged.max_resonance() == 2
     with pytest.raises(ConfigError, match="0, 1 or 2"):
-        parse_risk(["impact/comp_cw/level"], [1.5])
-    with pytest.raises(ConfigError, match="must be resonance"):
-        parse_risk(["impact/comp_cw"], [1.0])
+        parse_impact_risk(["comp_cw/level"], [1.5])
+    with pytest.raises(ConfigError, match="well-formed"):
+        parse_impact_risk(["comp_cw/Level "], [1.0])
+
+
+def test_parse_risk_skips_unknown_names() -> None:
+    """A newer monitor may add names: readers skip well-formed names they do not know."""
+    imp = parse_impact_risk(["comp_cw/margin_m", "comp_cw/level", "comp_cw/time_to_contact_s", "pit/level"],
+                            [0.3, 0.0, 12.0, 2.0])  # fmt: skip
+    assert imp.impact == {"comp_cw": 0} and imp.impact_margin_m == {"comp_cw": 0.3}
+    res = parse_resonance_risk(["susp_cw/in_plane/level", "susp_cw/in_plane/detuning"], [1.0, 0.05])
+    assert res.resonance == {"susp_cw/in_plane": 1}
 
 
 def test_settings_are_validated() -> None:

@@ -497,8 +497,12 @@ def make_report(bag: str | Path, out_dir: str | Path, clearances: Any = None) ->
         est = [m.sway_estimate_from_msg(msg) for _, msg in bagio.read_topic(reader, "/building/sway/estimate")]
         drive = [m.drive_state_from_msg(msg) for _, msg in bagio.read_topic(reader, "/drive/state")]
         diag = bagio.read_topic(reader, "/diagnostics")
-        risk = bagio.read_topic(reader, "/twin/risk")
-        imu = [m.imu_from_msg(msg) for _, msg in bagio.read_topic(reader, "/twin/car/imu")]
+        # each risk topic's names, prefixed with its monitor (resonance/..., impact/...)
+        risk = [(f"{topic.rsplit('/', 1)[1]}/", msg) for topic in ("/twin/risk/resonance", "/twin/risk/impact")
+                for _, msg in bagio.read_topic(reader, topic)]  # fmt: skip
+        # the twin's >= 256 Hz car vibration record when there is one, else the 100 Hz car IMU
+        imu_topic = "/twin/car/vibration" if "/twin/car/vibration" in topics else "/twin/car/imu"
+        imu = [m.imu_from_msg(msg) for _, msg in bagio.read_topic(reader, imu_topic)]
         t0, t1 = reader.start_time_ns or 0, reader.end_time_ns or 0
 
     rep.lines.append(f"bag: {bag}  ({(t1 - t0) / m.NS_PER_S:.1f} s of sim time, {len(topics)} topics)")
@@ -567,11 +571,11 @@ def make_report(bag: str | Path, out_dir: str | Path, clearances: Any = None) ->
         t = m.time_to_ns(msg.header.stamp) / m.NS_PER_S
         for st in msg.status:
             levels.setdefault(st.name, []).append((t, m.level_of(st)))
-    for _, msg in risk:
+    for prefix, msg in risk:
         t = m.time_to_ns(msg.header.stamp) / m.NS_PER_S
         for name, value in m.named_values(msg).items():
             if name.endswith("/level") and math.isfinite(value):
-                levels.setdefault(f"risk: {name}", []).append((t, round(value)))
+                levels.setdefault(f"risk: {prefix}{name}", []).append((t, round(value)))
     monitor_names = [n for n in levels if "monitor" in n or n.startswith("risk:")]
     plot_monitors(monitor_rows(levels), bool(monitor_names), out, rep)
     rep.lines += ["", "levels (worst over the run):"]
@@ -579,7 +583,7 @@ def make_report(bag: str | Path, out_dir: str | Path, clearances: Any = None) ->
         worst = max(lv for _, lv in levels[name])
         rep.lines.append(f"  {name:<40} {LEVEL_LABELS[worst] if 0 <= worst < 4 else worst}")
     if not monitor_names:
-        rep.lines.append("  no monitor levels recorded (no /twin/risk, no monitor status on /diagnostics)")
+        rep.lines.append("  no monitor levels recorded (no /twin/risk/*, no monitor status on /diagnostics)")
 
     if imu:
         t_imu = np.array([x[0] / m.NS_PER_S for x in imu])

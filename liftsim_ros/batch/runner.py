@@ -8,9 +8,13 @@ same components run in one loop on integer-nanosecond sim time and every message
 by :mod:`liftsim_ros.io.messages`, the layer the nodes use, and handed to an ``emit``
 callback ``emit(topic, t_ns, msg)`` (the bag writer, a test probe).
 
-- :class:`TwinOutputs` is the twin node without a middleware: a :class:`TwinCore`
-  advanced to each tick, the coupled car-side/vertical frequencies tabulated on a 1 m
-  grid, the forecast run (synchronously) on every plan.
+- :class:`BatchTwin` is the twin on sim time: a :class:`TwinCore` advanced to each tick
+  whose messages come from :class:`~liftsim_ros.outputs.twin.TwinOutputs`, the component
+  the twin node publishes from, and the forecast request of the node
+  (:func:`~liftsim_ros.outputs.twin.forecast_job`) run inline on every plan.
+- :class:`~liftsim_ros.batch.bus.MonitorBus` hands the messages to the resonance, impact and
+  ride-quality stations (:mod:`liftsim_ros.outputs.monitors`, what the monitor nodes run) on
+  sim time, so the bag holds ``/twin/risk/*``, ``/twin/ride_quality`` and their ``/diagnostics``.
 - :func:`simulate` synthesises the inputs from the case (harmonic / stochastic / no sway;
   trip, round trip or parked car) as the input nodes would.
 - :func:`resimulate` drives a twin built from another case with a bag's recorded inputs:
@@ -34,10 +38,19 @@ from typing import Any
 
 import numpy as np
 
+from liftsim_ros.batch.bus import MonitorBus, MonitorOptions
 from liftsim_ros.contract import PLANES, SECTIONS
-from liftsim_ros.errors import ConfigError, NonFiniteStateError, SimulationError
+from liftsim_ros.errors import ConfigError, SimulationError
 from liftsim_ros.io import messages as m
 from liftsim_ros.monitors.sway_estimate import SwayEstimator
+from liftsim_ros.outputs.twin import (
+    TwinHealth,
+    TwinOutputs,
+    TwinOutputSettings,
+    advance_and_tick,
+    forecast_job,
+    run_forecast,
+)
 from liftsim_ros.physics.config import LiftCase
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip, Stationary, TripSequence
 from liftsim_ros.physics.sway import HarmonicSway, SampledSway, StochasticSway, SwaySource
@@ -72,8 +85,12 @@ class BatchOptions:
     stationary_s: float = 60.0
     stochastic_record_s: float = 600.0
     moving_model: bool | None = None
+    vibration_rate_hz: float = 256.0
+    monitors: MonitorOptions = field(default_factory=MonitorOptions)
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.vibration_rate_hz) and self.vibration_rate_hz >= 0):
+            raise ConfigError("vibration_rate_hz", self.vibration_rate_hz, "must be a finite rate >= 0 Hz")
         for name in ("rate_hz", "sway_rate_hz", "slow_rate_hz", "estimate_rate_hz", "diagnostics_rate_hz", "dt_s"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -180,32 +197,28 @@ def _plan_moves(profile: Profile) -> bool:
     return bool(getattr(profile, "moving", None) or any(j != 0.0 for _, _, j in profile.phases))
 
 
-class TwinOutputs:
-    """The twin node's outputs at its ticks, from a :class:`TwinCore` (see the module docstring)."""
+class BatchTwin:
+    """The twin on sim time: a :class:`TwinCore` ticked by the runner, its messages from the same
+    :class:`~liftsim_ros.outputs.twin.TwinOutputs` the twin node uses, forecasts run inline."""
 
     def __init__(self, case: LiftCase, sway: SwaySource, profile: Profile, opts: BatchOptions, t0_s: float = 0.0):
         self.case, self.opts = case, opts
         moving = opts.moving_model if opts.moving_model is not None else _plan_moves(profile)
-        self.core = TwinCore(case, sway, profile, t0_s, opts.dt_s, opts.n_points, moving=moving)
         self.moving = moving
-        self.slow_every = max(1, round(opts.rate_hz / opts.slow_rate_hz))
-        self.ticks = 0
-        self.plans = 0
-        self.forecasts = 0
+        self.core = TwinCore(case, sway, profile, t0_s, opts.dt_s, opts.n_points, moving=moving,
+                             vibration_rate_hz=opts.vibration_rate_hz)  # fmt: skip
+        settings = TwinOutputSettings(opts.rate_hz, opts.slow_rate_hz, opts.marker_magnify)
+        self.outputs = TwinOutputs(case, settings, health=TwinHealth(mode="batch"))
+        self.health = self.outputs.health
         self.estimate: m.SwayEstimateValues | None = None
         self.stats = RunStats()
         self.last_forecast: ForecastResult | None = None
-        self.forecast_source = ""
-        self._pending_forecast: tuple[int, ForecastResult] | None = None
-        self.error = ""
-        geo = case.installation.geometry
-        a = self.core.analyser
-        self._h = np.linspace(0.0, geo.travel_m, int(geo.travel_m) + 1)
-        self._car_side = np.array([a.car_side_hz(float(h), 4) for h in self._h])  # (n, 2, 4)
-        self._vert = np.array([a.vertical_hz(float(h)) for h in self._h])  # (n, 3)
-        self.gravity = case.installation.gravity_m_s2
+        self._pending_forecast: tuple[int, ForecastResult, str] | None = None
 
-    # -- inputs ---------------------------------------------------------------------
+    @property
+    def error(self) -> str:
+        return self.health.error
+
     def on_estimate(self, est: m.SwayEstimateValues) -> None:
         self.estimate = est if est.valid else None
 
@@ -220,76 +233,34 @@ class TwinOutputs:
             )
         plan = PlanProfile(knots.t_s, knots.pos_m, knots.vel_m_s, knots.acc_m_s2)
         self.core.set_profile(plan)
-        self.plans += 1
+        self.health.plans += 1
         if self.opts.forecast and not self.error:
-            self._pending_forecast = (m.s_to_ns(float(knots.t_s[0])), self._forecast(plan))
+            job, src = forecast_job(self.case, plan, self.core, self.estimate, "modal", self.opts.n_points, self.moving)
+            result = run_forecast(job)
+            self._pending_forecast = (m.s_to_ns(float(knots.t_s[0])), result, src)
+            self.last_forecast = result
         return plan
 
-    def _forecast(self, plan: PlanProfile) -> ForecastResult:
-        if self.estimate is not None:
-            f, a, self.forecast_source = self.estimate.freq_hz, self.estimate.amplitude_m, "estimate"
-        else:
-            sp = self.case.scenario.sway
-            f = (sp.in_plane.freq_hz, sp.out_of_plane.freq_hz)
-            a = (sp.in_plane.amplitude_m, sp.out_of_plane.amplitude_m)
-            self.forecast_source = "case"
-        return self.core.forecast(plan, f, a)
-
-    # -- outputs --------------------------------------------------------------------
     def tick(self, t_ns: int, emit: Emit) -> None:
-        """Advance the core to t_ns and publish what the twin node publishes at this tick."""
+        """Advance the core to t_ns and emit what the twin node publishes at this tick."""
         if self.error:
             return
-        core = self.core
-        try:
-            core.advance_to(t_ns / m.NS_PER_S)
-            s = core.snapshot()
-            for arr in (s.modal, s.modal_rate, s.worst_m, s.car_acc_m_s2, s.abs_m):
-                if not np.all(np.isfinite(arr)):
-                    raise NonFiniteStateError(f"non-finite twin output at t = {core.t_s:.3f} s")
-        except SimulationError as exc:
-            self.error = f"{type(exc).__name__}: {exc}"
-            raise
-        stamp = m.s_to_ns(core.t_s)
-        emit("/twin/rope/modal_state", stamp, m.modal_state_msg(stamp, s.modal, s.modal_rate))
-        emit("/twin/car/imu", stamp, m.car_imu_msg(stamp, s.car_acc_m_s2, self.gravity))
-        self.ticks += 1
-        h = float(np.clip(s.car[0], self._h[0], self._h[-1]))
-        self.stats.update(core.t_s, h, s.worst_m, s.worst_z_m, s.radial_m)
-        if self.ticks % self.slow_every == 0:
-            cs = np.array([[np.interp(h, self._h, self._car_side[:, p, k]) for k in range(4)] for p in range(2)])
-            vz = np.array([np.interp(h, self._h, self._vert[:, k]) for k in range(3)])
-            env = core.envelope_m.max(axis=2)
-            emit("/twin/rope/envelope", stamp, m.envelope_msg(stamp, s.worst_m, s.worst_z_m, env, s.radial_m))
-            emit("/twin/rope/frequencies", stamp, m.frequencies_msg(stamp, s.freq_hz, cs, vz))
-            cw = core.shaft.cw_height_m(h)
-            emit(
-                "/twin/rope/markers", stamp, m.rope_markers_msg(stamp, s.z_m, s.abs_m, h, cw, self.opts.marker_magnify)
-            )
+        outs = advance_and_tick(self.core, self.outputs, t_ns / m.NS_PER_S)
+        s = self.outputs.last_snapshot
+        assert s is not None
+        h = float(np.clip(s.car[0], 0.0, self.case.installation.geometry.travel_m))
+        self.stats.update(s.t_s, h, s.worst_m, s.worst_z_m, s.radial_m)
+        for out in outs:
+            emit(*out)
         if self._pending_forecast is not None:
-            plan_ns, r = self._pending_forecast
+            plan_ns, r, src = self._pending_forecast
             self._pending_forecast = None
-            emit("/twin/forecast", stamp, m.forecast_msg(plan_ns, r.worst_m, r.at_time_s, r.at_car_height_m))
-            self.forecasts += 1
-            self.last_forecast = r
+            emit(*self.outputs.forecast(outs[0][1], plan_ns, r, src))
 
     def status(self, t_ns: int, sway_newest_s: float) -> Any:
-        """The twin's /diagnostics status (as :meth:`liftsim_ros.nodes.twin.TwinNode.report`)."""
-        st = self.core.stepper
-        values: dict[str, object] = {
-            "t_s": self.core.t_s, "lag_s": 0.0, "lag_max_s": 0.0, "missed_deadlines": 0, "ticks": self.ticks,
-            "compute_max_ms": 0.0, "steps": st.stats.steps, "rejected_steps": st.stats.rejected,
-            "integrator": st.status, "sway_age_s": t_ns / m.NS_PER_S - sway_newest_s, "plans": self.plans,
-            "forecasts": self.forecasts, "dropped_inputs": 0, "mode": "batch",
-        }  # fmt: skip
-        if self.last_forecast is not None:
-            values["forecast_wall_s"] = self.last_forecast.wall_s
-            values["forecast_sway"] = self.forecast_source
-        if self.error:
-            return m.diagnostic_status(
-                "liftsim/twin", m.ERROR, f"integration stopped, no state published: {self.error}", values
-            )
-        return m.diagnostic_status("liftsim/twin", m.OK, "running", values)
+        """The twin's /diagnostics status (the node's :class:`~liftsim_ros.outputs.twin.TwinHealth`)."""
+        level, message, values = self.health.status(self.core, t_ns / m.NS_PER_S - sway_newest_s)
+        return m.diagnostic_status("liftsim/twin", level, message, values)
 
 
 # ---------------------------------------------------------------------------
@@ -362,7 +333,9 @@ def simulate(
     end_ns = m.s_to_ns(duration)
     sway = case_sway(case, opts, duration)
     knots = m.PlanKnots.of(plan)
-    twin = TwinOutputs(case, sway, PlanProfile(knots.t_s, knots.pos_m, knots.vel_m_s, knots.acc_m_s2), opts)
+    twin = BatchTwin(case, sway, PlanProfile(knots.t_s, knots.pos_m, knots.vel_m_s, knots.acc_m_s2), opts)
+    bus = MonitorBus(case, emit, opts.monitors)
+    emit = bus.publish
     estimator = SwayEstimator(window_s=60.0) if isinstance(sway, StochasticSway) else None
     p_fast, p_sway = opts.period_ns(opts.rate_hz), opts.period_ns(opts.sway_rate_hz)
     p_est, p_diag = opts.period_ns(opts.estimate_rate_hz), opts.period_ns(opts.diagnostics_rate_hz)
@@ -370,7 +343,7 @@ def simulate(
     newest_sway_s = -math.inf
     plan_sent = False
     try:
-        for t_ns in _events(end_ns, (p_fast, p_sway, p_est, p_diag)):
+        for t_ns in _events(end_ns, (p_fast, p_sway, p_est, p_diag, *bus.periods_ns)):
             t = t_ns / m.NS_PER_S
             if t_ns % p_fast == 0:
                 emit("/clock", t_ns, m.clock_msg(t_ns))
@@ -445,6 +418,7 @@ def simulate(
                         ],
                     ),
                 )
+            bus.tick(t_ns)
             if progress is not None:
                 progress(t)
     except SimulationError:
@@ -541,7 +515,9 @@ def resimulate(
         from dataclasses import replace
 
         opts = replace(opts, moving_model=moving)
-    twin = TwinOutputs(case, sway, first, opts)
+    twin = BatchTwin(case, sway, first, opts)
+    bus = MonitorBus(case, emit, opts.monitors)
+    emit = bus.publish
     end_ns = rec.end_ns if opts.duration_s is None else min(rec.end_ns, m.s_to_ns(opts.duration_s))
     p_fast, p_diag = opts.period_ns(opts.rate_hz), opts.period_ns(opts.diagnostics_rate_hz)
     raw = [msg for msg in rec.raw if msg.log_time_ns <= end_ns]
@@ -555,10 +531,11 @@ def resimulate(
     i = 0
     plans: list[PlanProfile] = []
     try:
-        for t_ns in _events(end_ns, (p_fast, p_diag)):
+        for t_ns in _events(end_ns, (p_fast, p_diag, *bus.periods_ns)):
             while i < len(raw) and raw[i].log_time_ns <= t_ns:
                 msg = raw[i]
                 copy(msg)
+                bus.route_raw(msg)
                 if id(msg) in plan_at:
                     plans.append(twin.on_plan(plan_at[id(msg)]))
                 elif id(msg) in est_at:
@@ -573,6 +550,7 @@ def resimulate(
                     else -math.inf
                 )
                 emit("/diagnostics", t_ns, m.diagnostics_msg(t_ns, [twin.status(t_ns, newest)]))
+            bus.tick(t_ns)
             if progress is not None:
                 progress(t_ns / m.NS_PER_S)
         for msg in raw[i:]:
@@ -602,10 +580,11 @@ def resimulate(
 __all__ = [
     "BatchOptions",
     "BatchSummary",
+    "BatchTwin",
     "Emit",
+    "MonitorOptions",
     "RunStats",
     "SampledDrive",
-    "TwinOutputs",
     "case_plan",
     "case_sway",
     "resimulate",

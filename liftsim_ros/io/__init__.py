@@ -9,7 +9,7 @@
 - message codecs, one module per topic family (plain values <-> ROS messages, no rclpy
   executor): :mod:`~liftsim_ros.io.ros_time`, :mod:`~liftsim_ros.io.named_vector`,
   :mod:`~liftsim_ros.io.sway_msgs`, :mod:`~liftsim_ros.io.imu_msgs`, :mod:`~liftsim_ros.io.drive_msgs`,
-  :mod:`~liftsim_ros.io.twin_msgs`, :mod:`~liftsim_ros.io.diagnostics_msgs`;
+  :mod:`~liftsim_ros.io.twin_msgs`, :mod:`~liftsim_ros.io.risk_msgs`, :mod:`~liftsim_ros.io.diagnostics_msgs`;
   :mod:`~liftsim_ros.io.messages` gathers them in one namespace.
 
 Importing the package sets ``AMENT_PREFIX_PATH`` if unset (the ROS message wheels need it).

@@ -42,10 +42,18 @@ def car_imu_msg(t_ns: int, car_acc_m_s2: Vec, gravity_m_s2: float = GRAVITY_M_S2
     return imu_msg(t_ns, (a[0], a[1], a[2] + gravity_m_s2), FRAME_CAR)
 
 
+
+def car_vibration_msg(t_ns: int, car_acc_m_s2: Vec, gravity_m_s2: float = GRAVITY_M_S2) -> Imu:
+    """/twin/car/vibration: one sample of the car accelerometer on the twin's vibration grid
+    (as /twin/car/imu: z is the vertical specific force)."""
+    return car_imu_msg(t_ns, car_acc_m_s2, gravity_m_s2)
+
+
 __all__ = [
     "GRAVITY_M_S2",
     "building_accel_msg",
     "car_imu_msg",
+    "car_vibration_msg",
     "imu_from_msg",
     "imu_msg",
 ]

@@ -36,6 +36,7 @@ from liftsim_ros.io.imu_msgs import (
     GRAVITY_M_S2,
     building_accel_msg,
     car_imu_msg,
+    car_vibration_msg,
     imu_from_msg,
     imu_msg,
 )
@@ -46,6 +47,11 @@ from liftsim_ros.io.named_vector import (
     named_vector_msg,
     per_section_plane,
     plane_section_grids,
+)
+from liftsim_ros.io.risk_msgs import (
+    impact_risk_msg,
+    resonance_risk_msg,
+    ride_quality_msg,
 )
 from liftsim_ros.io.ros_time import (
     NS_PER_S,
@@ -112,6 +118,7 @@ __all__ = [
     "Vec",
     "building_accel_msg",
     "car_imu_msg",
+    "car_vibration_msg",
     "clock_msg",
     "diagnostic_status",
     "diagnostic_values",
@@ -130,6 +137,7 @@ __all__ = [
     "frequencies_msg",
     "grid",
     "header",
+    "impact_risk_msg",
     "imu_from_msg",
     "imu_msg",
     "level_const",
@@ -146,6 +154,8 @@ __all__ = [
     "plan_from_msg",
     "plan_msg",
     "plane_section_grids",
+    "resonance_risk_msg",
+    "ride_quality_msg",
     "rope_markers_msg",
     "s_to_ns",
     "sway_displacement_from_msg",

@@ -13,7 +13,7 @@ from collections.abc import Iterable, Mapping, Sequence
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from liftsim_ros.contract import PLANES, SECTIONS
+from liftsim_ros.contract import PLANES, SECTIONS, NameSchema
 from liftsim_ros.io.ros_time import header
 
 #: a short float vector: a sequence or a 1-D array
@@ -52,17 +52,19 @@ def grid(values: Mapping[str, float], names: Sequence[Sequence[str]]) -> np.ndar
     return np.array([[values.get(n, math.nan) for n in row] for row in names])
 
 
-def per_section_plane(key: str) -> list[list[str]]:
-    return [[f"{s}/{p}/{key}" for s in SECTIONS] for p in PLANES]
+def per_section_plane(schema: NameSchema, key: str) -> list[list[str]]:
+    """names[plane][section] of one ``{section}/{plane}/...`` pattern of a topic's name schema."""
+    return [[schema.name(key, s, p) for s in SECTIONS] for p in PLANES]
 
 
-def plane_section_grids(grids: tuple[tuple[str, np.ndarray], ...]) -> tuple[list[str], list[float]]:
-    """Names ``<section>/<plane>/<key>`` and values of (2 planes, 4 sections) arrays, key by key."""
+def plane_section_grids(schema: NameSchema, grids: tuple[tuple[str, np.ndarray], ...]) -> tuple[list[str], list[float]]:
+    """Names (pattern ``key`` of the schema, per section and plane) and values of (2 planes, 4 sections)
+    arrays, key by key."""
     names: list[str] = []
     vals: list[float] = []
     for key, arr in grids:
         a = np.asarray(arr, dtype=float).reshape(2, len(SECTIONS))
-        for p, row in enumerate(per_section_plane(key)):
+        for p, row in enumerate(per_section_plane(schema, key)):
             names += row
             vals += [float(x) for x in a[p]]
     return names, vals

@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import Vector3Stamped
 from sensor_msgs.msg import JointState
 
-from liftsim_ros.contract import FRAME_BUILDING, PLANES
+from liftsim_ros.contract import FRAME_BUILDING, PLANES, schema
 from liftsim_ros.io.named_vector import Vec, named_values, named_vector_msg
 from liftsim_ros.io.ros_time import header, time_to_ns
+from liftsim_ros.monitors.resonance import parse_sway_estimate
 
 
 def sway_displacement_msg(t_ns: int, disp_xy_m: Vec) -> Vector3Stamped:
@@ -44,12 +44,14 @@ def sway_state_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
     return time_to_ns(msg.header.stamp), out
 
 
+_ESTIMATE = schema("/building/sway/estimate")
+#: the estimate's names in the order they are written
 ESTIMATE_NAMES = (
-    "in_plane/freq_hz",
-    "in_plane/amplitude_m",
-    "out_of_plane/freq_hz",
-    "out_of_plane/amplitude_m",
-    "valid",
+    _ESTIMATE.name("freq_hz", plane=PLANES[0]),
+    _ESTIMATE.name("amplitude_m", plane=PLANES[0]),
+    _ESTIMATE.name("freq_hz", plane=PLANES[1]),
+    _ESTIMATE.name("amplitude_m", plane=PLANES[1]),
+    _ESTIMATE.name("valid"),
 )
 
 
@@ -72,13 +74,11 @@ def sway_estimate_msg(t_ns: int, freq_hz: Vec, amplitude_m: Vec, valid: bool) ->
 
 
 def sway_estimate_from_msg(msg: JointState) -> SwayEstimateValues:
-    v = named_values(msg)
-    return SwayEstimateValues(
-        time_to_ns(msg.header.stamp),
-        (v.get("in_plane/freq_hz", math.nan), v.get("out_of_plane/freq_hz", math.nan)),
-        (v.get("in_plane/amplitude_m", math.nan), v.get("out_of_plane/amplitude_m", math.nan)),
-        v.get("valid", 0.0) >= 0.5,
-    )
+    """/building/sway/estimate by the one rule every reader uses
+    (:func:`liftsim_ros.monitors.resonance.parse_sway_estimate`: the five names, other well-formed
+    names skipped, ``valid`` 0 or 1, finite values >= 0 when valid); raises ConfigError (a ValueError)."""
+    est = parse_sway_estimate(list(msg.name), list(msg.position))
+    return SwayEstimateValues(time_to_ns(msg.header.stamp), est.freq_hz, est.amplitude_m, est.valid)
 
 
 __all__ = [

@@ -13,14 +13,19 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from liftsim_ros.contract import FRAME_HOISTWAY, PLANES, SECTIONS, frame_of
+from liftsim_ros.contract import FRAME_HOISTWAY, PLANES, SECTIONS, frame_of, schema
 from liftsim_ros.io.named_vector import grid, named_values, named_vector_msg, per_section_plane, plane_section_grids
 from liftsim_ros.io.ros_time import header, time_to_ns
+
+_MODAL = schema("/twin/rope/modal_state")
+_ENVELOPE = schema("/twin/rope/envelope")
+_FREQUENCIES = schema("/twin/rope/frequencies")
+_FORECAST = schema("/twin/forecast")
 
 
 def modal_names(n_modes: int) -> list[list[list[str]]]:
     """names[plane][section][mode] = '<section>/<plane>/q<n>_m'."""
-    return [[[f"{s}/{p}/q{n + 1}_m" for n in range(n_modes)] for s in SECTIONS] for p in PLANES]
+    return [[[_MODAL.name("q_m", s, p, n + 1) for n in range(n_modes)] for s in SECTIONS] for p in PLANES]
 
 
 def modal_state_msg(t_ns: int, modal: np.ndarray, modal_rate: np.ndarray) -> JointState:
@@ -56,8 +61,10 @@ def envelope_msg(
 ) -> JointState:
     """/twin/rope/envelope. ``envelope_m`` is the running max per plane and section, shape
     (2, 4) (reduce TwinCore.envelope_m over its points axis first)."""
-    names, vals = plane_section_grids((("worst_m", worst_m), ("worst_z_m", worst_z_m), ("envelope_m", envelope_m)))
-    names += [f"{s}/radial_m" for s in SECTIONS]
+    names, vals = plane_section_grids(
+        _ENVELOPE, (("worst_m", worst_m), ("worst_z_m", worst_z_m), ("envelope_m", envelope_m))
+    )
+    names += [_ENVELOPE.name("radial_m", s) for s in SECTIONS]
     vals += [float(x) for x in np.asarray(radial_m, dtype=float).reshape(-1)]
     return named_vector_msg(t_ns, FRAME_HOISTWAY, names, vals)
 
@@ -66,10 +73,10 @@ def envelope_from_msg(msg: JointState) -> EnvelopeValues:
     v = named_values(msg)
     return EnvelopeValues(
         time_to_ns(msg.header.stamp),
-        grid(v, per_section_plane("worst_m")),
-        grid(v, per_section_plane("worst_z_m")),
-        grid(v, per_section_plane("envelope_m")),
-        np.array([v.get(f"{s}/radial_m", math.nan) for s in SECTIONS]),
+        grid(v, per_section_plane(_ENVELOPE, "worst_m")),
+        grid(v, per_section_plane(_ENVELOPE, "worst_z_m")),
+        grid(v, per_section_plane(_ENVELOPE, "envelope_m")),
+        np.array([v.get(_ENVELOPE.name("radial_m", s), math.nan) for s in SECTIONS]),
     )
 
 
@@ -89,28 +96,40 @@ def frequencies_msg(
     """/twin/rope/frequencies: ``<section>/<plane>/f<n>_hz``, ``car_side/<plane>/f<k>_hz``,
     ``vertical/f<k>_hz`` (the last two omitted when None)."""
     f = np.asarray(rope_hz, dtype=float)
-    names = [f"{s}/{p}/f{n + 1}_hz" for p in PLANES for s in SECTIONS for n in range(f.shape[2])]
+    names = _FREQUENCIES.names("f_hz", SECTIONS, PLANES, range(1, f.shape[2] + 1))
     vals = [float(x) for x in f.reshape(-1)]
     if car_side_hz is not None:
         c = np.asarray(car_side_hz, dtype=float)
-        names += [f"car_side/{p}/f{k + 1}_hz" for p in PLANES for k in range(c.shape[1])]
+        names += _FREQUENCIES.names("car_side_hz", planes=PLANES, n=range(1, c.shape[1] + 1))
         vals += [float(x) for x in c.reshape(-1)]
     if vertical_hz is not None:
         vz = np.asarray(vertical_hz, dtype=float).reshape(-1)
-        names += [f"vertical/f{k + 1}_hz" for k in range(vz.size)]
+        names += _FREQUENCIES.names("vertical_hz", n=range(1, vz.size + 1))
         vals += [float(x) for x in vz]
     return named_vector_msg(t_ns, frame_of("/twin/rope/frequencies"), names, vals)
 
 
 def frequencies_from_msg(msg: JointState) -> FrequencyValues:
-    v = named_values(msg)
-    n = sum(1 for k in v if k.startswith(f"{SECTIONS[0]}/{PLANES[0]}/f"))
-    kc = sum(1 for k in v if k.startswith(f"car_side/{PLANES[0]}/f"))
-    kv = sum(1 for k in v if k.startswith("vertical/f"))
-    rope = np.array([[[v[f"{s}/{p}/f{i + 1}_hz"] for i in range(n)] for s in SECTIONS] for p in PLANES])
-    car = np.array([[v[f"car_side/{p}/f{i + 1}_hz"] for i in range(kc)] for p in PLANES]).reshape(2, kc)
-    vert = np.array([v[f"vertical/f{i + 1}_hz"] for i in range(kv)])
-    return FrequencyValues(time_to_ns(msg.header.stamp), rope, car, vert)
+    """The arrays of /twin/rope/frequencies (names the schema does not know are skipped; a
+    missing mode is NaN)."""
+    rope: dict[tuple[int, int, int], float] = {}
+    car: dict[tuple[int, int], float] = {}
+    vert: dict[int, float] = {}
+    for parsed, _, value in _FREQUENCIES.known(list(msg.name), list(msg.position)):
+        if parsed.key == "f_hz":
+            rope[(PLANES.index(parsed.plane), SECTIONS.index(parsed.section), parsed.n)] = value
+        elif parsed.key == "car_side_hz":
+            car[(PLANES.index(parsed.plane), parsed.n)] = value
+        else:
+            vert[parsed.n] = value
+    n = max((k[2] for k in rope), default=0)
+    kc = max((k[1] for k in car), default=0)
+    kv = max(vert, default=0)
+    r = np.array([[[rope.get((p, i, k), math.nan) for k in range(1, n + 1)] for i in range(len(SECTIONS))]
+                  for p in range(2)])  # fmt: skip
+    c = np.array([[car.get((p, k), math.nan) for k in range(1, kc + 1)] for p in range(2)]).reshape(2, kc)
+    v = np.array([vert.get(k, math.nan) for k in range(1, kv + 1)])
+    return FrequencyValues(time_to_ns(msg.header.stamp), r, c, v)
 
 
 @dataclass(frozen=True)
@@ -128,7 +147,7 @@ def forecast_msg(t_ns: int, worst_m: np.ndarray, at_time_s: np.ndarray, at_car_h
     """/twin/forecast (latched): ``<section>/<plane>/worst_m``, ``.../at_time_s`` (absolute, seconds
     of the stamp clock), ``.../at_car_height_m``; header.stamp = the plan's start."""
     names, vals = plane_section_grids(
-        (("worst_m", worst_m), ("at_time_s", at_time_s), ("at_car_height_m", at_car_height_m))
+        _FORECAST, (("worst_m", worst_m), ("at_time_s", at_time_s), ("at_car_height_m", at_car_height_m))
     )
     return named_vector_msg(t_ns, FRAME_HOISTWAY, names, vals)
 
@@ -137,9 +156,9 @@ def forecast_from_msg(msg: JointState) -> ForecastValues:
     v = named_values(msg)
     return ForecastValues(
         time_to_ns(msg.header.stamp),
-        grid(v, per_section_plane("worst_m")),
-        grid(v, per_section_plane("at_time_s")),
-        grid(v, per_section_plane("at_car_height_m")),
+        grid(v, per_section_plane(_FORECAST, "worst_m")),
+        grid(v, per_section_plane(_FORECAST, "at_time_s")),
+        grid(v, per_section_plane(_FORECAST, "at_car_height_m")),
     )
 
 

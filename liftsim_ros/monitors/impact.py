@@ -35,16 +35,16 @@ times ``at_time_s`` are taken on the same clock.
 from __future__ import annotations
 
 import math
-import re
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from liftsim_ros.contract import PLANES, SECTIONS
+from liftsim_ros.contract import PLANES
 from liftsim_ros.errors import ConfigError
 from liftsim_ros.monitors.levels import WARN, HysteresisLevel, LevelThresholds
+from liftsim_ros.monitors.named_inputs import known_names
 from liftsim_ros.physics.clearances import Clearances, SectionClearance, parse_clearances
 
 # ---------------------------------------------------------------------------
@@ -62,48 +62,26 @@ class SectionEnvelope:
     radial_m: float
 
 
-_ENV_PLANE = re.compile(r"^(?P<sec>[a-z_]+)/(?P<plane>[a-z_]+)/(?P<q>worst_m|worst_z_m|envelope_m)$")
-_ENV_RADIAL = re.compile(r"^(?P<sec>[a-z_]+)/radial_m$")
-
-
-def _check_names(names: Sequence[str], values: Sequence[float], what: str) -> None:
-    if len(names) != len(values):
-        raise ConfigError(f"{what}.position", len(values), f"must have one value per name ({len(names)} names)")
-    if not names:
-        raise ConfigError(f"{what}.name", [], "must not be empty")
-
-
 def parse_envelope(names: Sequence[str], values: Sequence[float]) -> dict[str, SectionEnvelope]:
     """Validate ``/twin/rope/envelope`` and group it per section.
 
-    Rules: one value per name; names as in the contract with known sections and
-    planes; no duplicates; every section present has all seven entries;
-    displacements finite and >= 0, heights finite.
+    Names are read through the contract's name schema (other well-formed names are skipped,
+    malformed ones rejected). Rules: one value per name; no duplicates; every section present
+    has all seven entries; displacements finite and >= 0, heights finite.
     """
-    _check_names(names, values, "envelope")
     got: dict[str, dict[str, float]] = {}
-    for name, value in zip(names, values, strict=True):
-        m = _ENV_PLANE.match(name) or _ENV_RADIAL.match(name)
-        if m is None:
-            raise ConfigError(
-                "envelope.name", name, "must be <section>/<plane>/worst_m|worst_z_m|envelope_m or <section>/radial_m"
-            )
-        sec = m["sec"]
-        if sec not in SECTIONS:
-            raise ConfigError("envelope.name", name, f"section must be one of {SECTIONS}")
-        gd = m.groupdict()
-        if "plane" in gd and gd["plane"] not in PLANES:
-            raise ConfigError("envelope.name", name, f"plane must be one of {PLANES}")
-        key = f"{gd['plane']}/{gd['q']}" if "plane" in gd else "radial_m"
-        v = float(value)
+    for parsed, name, v in known_names("/twin/rope/envelope", names, values, "envelope"):
+        key = f"{parsed.plane}/{parsed.key}" if parsed.plane else "radial_m"
         if not math.isfinite(v):
             raise ConfigError(f"envelope[{name}]", v, "must be finite")
         if not key.endswith("worst_z_m") and v < 0.0:
             raise ConfigError(f"envelope[{name}]", v, "must be >= 0 m")
-        group = got.setdefault(sec, {})
+        group = got.setdefault(parsed.section, {})
         if key in group:
             raise ConfigError("envelope.name", name, "appears twice")
         group[key] = v
+    if not got:
+        raise ConfigError("envelope.name", list(names), "no known envelope names")
     out = {}
     for sec, g in got.items():
         need = [f"{p}/{q}" for p in PLANES for q in ("worst_m", "worst_z_m", "envelope_m")] + ["radial_m"]
@@ -127,21 +105,16 @@ class PlaneForecast:
 
 
 def parse_forecast(names: Sequence[str], values: Sequence[float]) -> dict[tuple[str, str], PlaneForecast]:
-    """Validate ``/twin/forecast`` (``<section>/<plane>/worst_m|at_time_s|at_car_height_m``), finite values."""
-    _check_names(names, values, "forecast")
-    pat = re.compile(r"^(?P<sec>[a-z_]+)/(?P<plane>[a-z_]+)/(?P<q>worst_m|at_time_s|at_car_height_m)$")
+    """Validate ``/twin/forecast`` (``<section>/<plane>/worst_m|at_time_s|at_car_height_m`` through the
+    contract's name schema, other well-formed names skipped), finite values."""
     got: dict[tuple[str, str], dict[str, float]] = {}
-    for name, value in zip(names, values, strict=True):
-        m = pat.match(name)
-        if m is None or m["sec"] not in SECTIONS or m["plane"] not in PLANES:
-            raise ConfigError("forecast.name", name, "must be <section>/<plane>/worst_m|at_time_s|at_car_height_m")
-        v = float(value)
+    for parsed, name, v in known_names("/twin/forecast", names, values, "forecast"):
         if not math.isfinite(v):
             raise ConfigError(f"forecast[{name}]", v, "must be finite")
-        g = got.setdefault((m["sec"], m["plane"]), {})
-        if m["q"] in g:
+        g = got.setdefault((parsed.section, parsed.plane), {})
+        if parsed.key in g:
             raise ConfigError("forecast.name", name, "appears twice")
-        g[m["q"]] = v
+        g[parsed.key] = v
     out = {}
     for key, g in got.items():
         if len(g) != 3:

@@ -30,20 +30,16 @@ Input names follow the topic contract (``/twin/rope/frequencies``,
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from liftsim_ros.contract import PLANES, SECTIONS
+from liftsim_ros.contract import CAR_SIDE, PLANES, SECTIONS
 from liftsim_ros.errors import ConfigError
 from liftsim_ros.monitors.levels import OK, HysteresisLevel, LevelThresholds
+from liftsim_ros.monitors.named_inputs import known_names
 
-CAR_SIDE = "car_side"
 KINDS = ("primary", "parametric", "autoparametric")
 
-_LATERAL = re.compile(r"^(?P<sec>[a-z_]+)/(?P<plane>[a-z_]+)/f(?P<n>[1-9][0-9]*)_hz$")
-_VERTICAL = re.compile(r"^vertical/f(?P<n>[1-9][0-9]*)_hz$")
-_NAME_RULE = "must be <section>/<plane>/f<n>_hz, car_side/<plane>/f<n>_hz or vertical/f<n>_hz"
 _SWAY_NAMES = ("in_plane/freq_hz", "in_plane/amplitude_m", "out_of_plane/freq_hz", "out_of_plane/amplitude_m", "valid")
 
 
@@ -77,51 +73,36 @@ class SwayEstimate:
         return SwayEstimate((0.0, 0.0), (0.0, 0.0), False)
 
 
-def _lengths(names: Sequence[str], values: Sequence[float], what: str) -> None:
-    if len(names) != len(values):
-        raise ConfigError(f"{what}.position", len(values), f"must have one value per name ({len(names)} names)")
-    if len(names) == 0:
-        raise ConfigError(f"{what}.name", [], "must not be empty")
-
-
 def parse_frequencies(names: Sequence[str], values: Sequence[float]) -> RopeFrequencies:
     """Validate ``/twin/rope/frequencies`` (JointState name/position) and group it.
 
-    Rules: one value per name; names ``<section>/<plane>/f<n>_hz``,
-    ``car_side/<plane>/f<k>_hz`` or ``vertical/f<k>_hz`` with a known section
-    and plane; no duplicates; modes of every group numbered 1..N without gaps;
-    every value finite and > 0.
+    Names are read through the contract's name schema: ``<section>/<plane>/f<n>_hz``,
+    ``car_side/<plane>/f<n>_hz`` and ``vertical/f<n>_hz`` are used, other well-formed names
+    are skipped (a newer twin's extra fields), malformed names rejected. Rules: one value per
+    name; no duplicates; modes of every group numbered 1..N without gaps; every used value
+    finite and > 0.
     """
-    _lengths(names, values, "frequencies")
     lat: dict[tuple[str, str], dict[int, float]] = {}
     vert: dict[int, float] = {}
-    for name, value in zip(names, values, strict=True):
-        v = float(value)
+    for parsed, name, v in known_names("/twin/rope/frequencies", names, values, "frequencies"):
         if not (math.isfinite(v) and v > 0.0):
             raise ConfigError(f"frequencies[{name}]", v, "must be a finite frequency > 0 Hz")
-        m = _VERTICAL.match(name)
-        if m:
+        if parsed.key == "vertical_hz":
             group = vert
         else:
-            m = _LATERAL.match(name)
-            if m is None:
-                raise ConfigError("frequencies.name", name, _NAME_RULE)
-            sec, plane = m["sec"], m["plane"]
-            if sec not in (*SECTIONS, CAR_SIDE):
-                raise ConfigError("frequencies.name", name, f"section must be one of {(*SECTIONS, CAR_SIDE)}")
-            if plane not in PLANES:
-                raise ConfigError("frequencies.name", name, f"plane must be one of {PLANES}")
-            group = lat.setdefault((sec, plane), {})
-        n = int(m["n"])
-        if n in group:
+            sec = CAR_SIDE if parsed.key == "car_side_hz" else parsed.section
+            group = lat.setdefault((sec, parsed.plane), {})
+        if parsed.n in group:
             raise ConfigError("frequencies.name", name, "appears twice")
-        group[n] = v
+        group[parsed.n] = v
 
     def ordered(key: str, g: dict[int, float]) -> tuple[float, ...]:
         if sorted(g) != list(range(1, len(g) + 1)):
             raise ConfigError("frequencies.name", f"{key}/f{sorted(g)}_hz", "modes must be numbered 1..N without gaps")
         return tuple(g[k] for k in range(1, len(g) + 1))
 
+    if not lat and not vert:
+        raise ConfigError("frequencies.name", list(names), "no known frequency names")
     return RopeFrequencies(
         {k: ordered(f"{k[0]}/{k[1]}", g) for k, g in lat.items()},
         ordered("vertical", vert) if vert else (),
@@ -129,16 +110,14 @@ def parse_frequencies(names: Sequence[str], values: Sequence[float]) -> RopeFreq
 
 
 def parse_sway_estimate(names: Sequence[str], values: Sequence[float]) -> SwayEstimate:
-    """Validate ``/building/sway/estimate``: the five contract names (any order), ``valid`` 0 or 1;
-    when valid, finite frequencies and amplitudes >= 0 (an invalid estimate's values are ignored)."""
-    _lengths(names, values, "sway_estimate")
+    """Validate ``/building/sway/estimate`` (the one rule every reader uses): the contract's five
+    names in any order (other well-formed names skipped), ``valid`` 0 or 1; when valid, finite
+    frequencies and amplitudes >= 0 (an invalid estimate's values are ignored)."""
     got: dict[str, float] = {}
-    for name, value in zip(names, values, strict=True):
-        if name not in _SWAY_NAMES:
-            raise ConfigError("sway_estimate.name", name, f"must be one of {_SWAY_NAMES}")
+    for _parsed, name, v in known_names("/building/sway/estimate", names, values, "sway_estimate"):
         if name in got:
             raise ConfigError("sway_estimate.name", name, "appears twice")
-        got[name] = float(value)
+        got[name] = v
     missing = [n for n in _SWAY_NAMES if n not in got]
     if missing:
         raise ConfigError("sway_estimate.name", missing, "are missing")

@@ -30,18 +30,19 @@ Pure logic, time injected; the node turns :class:`Decision` into
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 
-from liftsim_ros.contract import PLANES, SECTIONS
+from liftsim_ros.contract import CAR_SIDE
 from liftsim_ros.errors import ConfigError
 from liftsim_ros.monitors.levels import ERROR, OK, WARN
+from liftsim_ros.monitors.named_inputs import known_names
 
 
 @dataclass(frozen=True)
 class RiskSummary:
-    """``/twin/risk`` grouped: resonance levels per ``section/plane``, impact levels and margins (m) per section."""
+    """``/twin/risk/resonance`` and ``/twin/risk/impact`` grouped: resonance levels per ``section/plane``,
+    impact levels and margins (m) per section."""
 
     resonance: dict[str, int]
     impact: dict[str, int]
@@ -58,7 +59,7 @@ class RiskSummary:
         return max(self.impact.values(), default=OK)
 
     def merged(self, other: RiskSummary) -> RiskSummary:
-        """This summary updated by ``other`` (the two monitors publish ``/twin/risk`` separately)."""
+        """This summary updated by ``other`` (``/twin/risk/resonance`` and ``/twin/risk/impact`` arrive separately)."""
         return RiskSummary(
             {**self.resonance, **other.resonance},
             {**self.impact, **other.impact},
@@ -66,43 +67,39 @@ class RiskSummary:
         )
 
 
-_RISK = re.compile(
-    r"^(?:resonance/(?P<rs>[a-z_]+)/(?P<rp>[a-z_]+)/level|impact/(?P<is>[a-z_]+)/(?P<iq>level|margin_m))$"
-)
+def _level(name: str, v: float) -> int:
+    if v not in (OK, WARN, ERROR):
+        raise ConfigError(f"risk[{name}]", v, "a level must be 0, 1 or 2")
+    return int(v)
 
 
-def parse_risk(names: Sequence[str], values: Sequence[float]) -> RiskSummary:
-    """Validate ``/twin/risk``: contract names, levels 0/1/2, finite margins."""
-    if len(names) != len(values):
-        raise ConfigError("risk.position", len(values), f"must have one value per name ({len(names)} names)")
+def parse_resonance_risk(names: Sequence[str], values: Sequence[float]) -> RiskSummary:
+    """Validate ``/twin/risk/resonance`` (through the contract's name schema): levels 0/1/2 per
+    ``<section>/<plane>`` and ``car_side/<plane>``; other well-formed names are skipped."""
     res: dict[str, int] = {}
+    for parsed, name, v in known_names("/twin/risk/resonance", names, values, "risk"):
+        sec = CAR_SIDE if parsed.key == "car_side_level" else parsed.section
+        res[f"{sec}/{parsed.plane}"] = _level(name, v)
+    return RiskSummary(res, {}, {})
+
+
+def parse_impact_risk(names: Sequence[str], values: Sequence[float]) -> RiskSummary:
+    """Validate ``/twin/risk/impact`` (through the contract's name schema): ``<section>/level`` 0/1/2,
+    ``<section>/margin_m`` not NaN; other well-formed names are skipped."""
     imp: dict[str, int] = {}
     mar: dict[str, float] = {}
-    for name, value in zip(names, values, strict=True):
-        m = _RISK.match(name)
-        if m is None:
-            rule = "must be resonance/<section>/<plane>/level or impact/<section>/level|margin_m"
-            raise ConfigError("risk.name", name, rule)
-        v = float(value)
-        if m["rs"] is not None:
-            if m["rs"] not in (*SECTIONS, "car_side") or m["rp"] not in PLANES:
-                raise ConfigError("risk.name", name, "unknown section or plane")
-            target: dict[str, int] = res
-            key = f"{m['rs']}/{m['rp']}"
+    for parsed, name, v in known_names("/twin/risk/impact", names, values, "risk"):
+        if parsed.key == "margin_m":
+            if math.isnan(v):
+                raise ConfigError(f"risk[{name}]", v, "must not be NaN")
+            mar[parsed.section] = v
         else:
-            if m["is"] not in SECTIONS:
-                raise ConfigError("risk.name", name, "unknown section")
-            key = m["is"]
-            if m["iq"] == "margin_m":
-                if math.isnan(v):
-                    raise ConfigError(f"risk[{name}]", v, "must not be NaN")
-                mar[key] = v
-                continue
-            target = imp
-        if v not in (OK, WARN, ERROR):
-            raise ConfigError(f"risk[{name}]", v, "a level must be 0, 1 or 2")
-        target[key] = int(v)
-    return RiskSummary(res, imp, mar)
+            imp[parsed.section] = _level(name, v)
+    return RiskSummary({}, imp, mar)
+
+
+#: the risk topics and their readers
+RISK_PARSERS = {"/twin/risk/resonance": parse_resonance_risk, "/twin/risk/impact": parse_impact_risk}
 
 
 @dataclass(frozen=True)
@@ -233,4 +230,4 @@ class SwayOperation:
         return Decision(speed, park, self.mode, "; ".join(reasons))
 
 
-__all__ = ["Decision", "RiskSummary", "SwayOperation", "SwayOperationSettings", "parse_risk"]
+__all__ = ["RISK_PARSERS", "Decision", "RiskSummary", "SwayOperation", "SwayOperationSettings", "parse_impact_risk", "parse_resonance_risk"]

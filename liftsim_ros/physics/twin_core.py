@@ -23,6 +23,7 @@ import numpy as np
 from liftsim_ros.physics.builders import SwaySource, build_lift
 from liftsim_ros.physics.config import LiftCase
 from liftsim_ros.physics.galerkin import shape_matrix
+from liftsim_ros.physics.modal_stepper import ModalStepper
 from liftsim_ros.physics.model import PLANES, Array, InputFrame
 from liftsim_ros.physics.modes import FrequencyAnalyser
 from liftsim_ros.physics.stepper import make_stepper
@@ -215,8 +216,12 @@ class TwinCore:
     sway : the sway source (harmonic, stochastic, sampled or :class:`LiveSway`).
     profile : the drive profile; replace it with :meth:`set_profile`.
     n_points : points per section at which the displacement field is sampled.
-    guides : force the car's lateral DOF on or off (default: the case's rule).
+    moving : the travelling-car (guides-off) model (default: unless the trip is 'stationary').
+    vibration_rate_hz : rate of the car-vibration record (:meth:`take_vibration`, >= 256 Hz for
+        the ISO 18738-1 weightings; 0 = none), sampled while advancing.
     """
+
+    _vib_t_s: float  # the car-vibration grid is recorded up to this time
 
     def __init__(
         self,
@@ -230,6 +235,7 @@ class TwinCore:
         method: str = "modal",
         q0: Array | None = None,
         v0: Array | None = None,
+        vibration_rate_hz: float = 0.0,
     ):
         self.case = case
         self.shape = mode_shape_of(case)
@@ -249,6 +255,7 @@ class TwinCore:
         self.n_published = min(4, self.model.params.n_sections)
         self.envelope_m = np.zeros((2, self.n_published, n_points))
         self._analyser: FrequencyAnalyser | None = None
+        self._init_vibration(float(vibration_rate_hz), t0_s)
 
     # -- inputs -----------------------------------------------------------
     @property
@@ -273,7 +280,78 @@ class TwinCore:
         self.envelope_m[:] = 0.0
 
     def advance_to(self, t_s: float) -> None:
-        self.stepper.advance_to(t_s)
+        """Integrate to ``t_s`` (recording the car vibration on its grid on the way)."""
+        if self.vibration_rate_hz <= 0.0 or t_s <= self._vib_t_s:
+            self.stepper.advance_to(t_s)
+            return
+        rate = self.vibration_rate_hz
+        k0 = math.floor(self._vib_t_s * rate + 1e-9) + 1
+        k1 = math.floor(t_s * rate + 1e-9)
+        grid = [k / rate for k in range(k0, k1 + 1)]
+        st = self.stepper
+        if self._vib_dense:  # the stepper's dense output: every grid time is an interpolation in a step
+            for tg in grid:
+                st.advance_to(tg)
+                self._vib_record(tg, st.last_acc[self._vib_idx])
+            st.advance_to(t_s)
+        else:  # no dense output (midpoint): linear between the steps' accelerations
+            t_prev, a_prev = st.t_s, st.last_acc[self._vib_idx].copy()
+            st.advance_to(t_s)
+            a_new = st.last_acc[self._vib_idx]
+            for tg in grid:
+                w = (tg - t_prev) / (t_s - t_prev) if t_s > t_prev else 1.0
+                self._vib_record(tg, (1.0 - w) * a_prev + w * a_new)
+        self._vib_t_s = t_s
+
+    # -- car vibration ------------------------------------------------------
+    def _init_vibration(self, rate_hz: float, t0_s: float) -> None:
+        if not (math.isfinite(rate_hz) and rate_hz >= 0.0):
+            raise ValueError(f"vibration_rate_hz = {rate_hz!r}: must be a finite rate >= 0 Hz")
+        self.vibration_rate_hz = rate_hz
+        self._vib_dense = isinstance(self.stepper, ModalStepper)
+        juncs = {pl: d for pl, d, _, _, _ in self.model._junc_idx}
+        model = self.model
+        vert = model.vert_base + self._car_body if model.n_vert else -1
+        # DOFs whose acceleration the car feels: lateral junction (or -1: prescribed sway), vertical body (or -1)
+        self._vib_dofs = (juncs.get(0, -1), juncs.get(1, -1), vert)
+        self._vib_idx = np.array([max(d, 0) for d in self._vib_dofs], dtype=int)
+        self._vib_t_s = t0_s
+        self._vib_t: list[float] = []
+        self._vib_a: list[Array] = []
+        self._vib_end: tuple[float, Array] | None = None  # (t, prescribed lateral car acc) at the last take
+
+    def _vib_record(self, t_s: float, dof_acc: Array) -> None:
+        self._vib_t.append(t_s)
+        self._vib_a.append(np.array(dof_acc, dtype=float))
+
+    def take_vibration(self) -> tuple[Array, Array]:
+        """The car's acceleration (in-plane, out-of-plane, vertical; as in :attr:`TwinSnapshot.car_acc_m_s2`)
+        on the uniform ``vibration_rate_hz`` grid since the last call: times ``(n,)`` and values ``(n, 3)``.
+
+        The model DOFs' accelerations come from the stepper's dense output (the modal stepper's
+        quintic Hermite interpolant; linear between steps for the midpoint stepper), the drive's
+        acceleration from its profile at each instant, and a prescribed lateral car motion
+        (guides off: the sway at the car) linearly between the calls (a sub-Hz signal).
+        """
+        t = np.array(self._vib_t, dtype=float)
+        out = np.zeros((t.size, 3))
+        if t.size:
+            a = np.array(self._vib_a)
+            cached = getattr(self, "_frame_cache", None)
+            fr = cached if cached is not None and cached.t_s == self.stepper.t_s else self.frame()
+            end_now = fr.end_xi[:, 0, 1, 2].astype(float)
+            t_prev, end_prev = self._vib_end if self._vib_end is not None else (fr.t_s, end_now)
+            w = np.clip((t - t_prev) / (fr.t_s - t_prev), 0.0, 1.0) if fr.t_s > t_prev else np.ones(t.size)
+            for p in range(2):
+                if self._vib_dofs[p] >= 0:
+                    out[:, p] = a[:, p]
+                else:
+                    out[:, p] = (1.0 - w) * end_prev[p] + w * end_now[p]
+            drive = np.array([self.inputs.motion.sample(float(tk))[2] for tk in t])
+            out[:, 2] = drive + (a[:, 2] if self._vib_dofs[2] >= 0 else 0.0)
+            self._vib_end = (fr.t_s, end_now)
+        self._vib_t, self._vib_a = [], []
+        return t, out
 
     # -- outputs ----------------------------------------------------------
     @property
@@ -288,6 +366,7 @@ class TwinCore:
     def snapshot(self) -> TwinSnapshot:
         st = self.stepper
         fr = self.frame()
+        self._frame_cache = fr
         model = self.model
         nm = model.params.n_modes
         n_sec = self.n_published
