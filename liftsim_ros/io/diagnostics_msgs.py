@@ -1,4 +1,5 @@
-"""``/diagnostics``: plain levels 0..3 (:mod:`liftsim_ros.levels`) <-> ``DiagnosticStatus`` constants, statuses, arrays."""
+"""``/diagnostics``: plain levels 0..3 (:mod:`liftsim_ros.levels`) <-> ``DiagnosticStatus`` constants,
+statuses, arrays."""
 
 from __future__ import annotations
 
