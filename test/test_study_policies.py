@@ -89,8 +89,10 @@ def test_forecast_decides_on_its_own_forecast_margin():
     ok.reset(CTX)
     assert ok.approve_trip(o, 0.0, 20.0, 4.0) == 4.0
     # a margin no trip can keep: it compares waiting here with the best trip
-    no = ForecastPolicy(ForecastSettings(required_margin_m=m + 0.02, speeds_m_s=(4.0,), amplitude_factor=1.0, tail_s=5.0,
-                                         recheck_s=10.0))  # fmt: skip
+    settings = ForecastSettings(
+        required_margin_m=m + 0.02, speeds_m_s=(4.0,), amplitude_factor=1.0, tail_s=5.0, recheck_s=10.0
+    )
+    no = ForecastPolicy(settings)
     no.reset(CTX)
     decision = no.approve_trip(o, 0.0, 20.0, 4.0)
     stay = forecast_trip(CASE, sway, Stationary(0.0, 0.0), 0.0, 15.0, None, None, CTX.n_points, True)
