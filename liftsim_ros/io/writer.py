@@ -60,7 +60,7 @@ MIN_SPLIT_SIZE_BYTES = 1024
 _MESSAGE_OVERHEAD_BYTES = 1 + 8 + 2 + 4 + 8 + 8
 _UINT64_MAX = 2**64 - 1
 #: bytes held on disk for metadata.yaml while a bag is written (ample for hundreds of topics)
-METADATA_RESERVE_BYTES = 256 * 1024
+METADATA_RESERVE_BYTES = 64 * 1024
 RESERVE_FILE = ".metadata.yaml.reserve"
 _COMPRESSION = {
     "zstd": CompressionType.ZSTD,
@@ -476,7 +476,8 @@ class BagWriter:
         what = "disk full" if exc.errno == errno.ENOSPC else "write failed"
         self._failure = (
             f"{name}: {what} ({exc.strerror or exc}); recording stopped. The bag keeps the "
-            f"{self._metadata().message_count} messages written before ({len(lost)} in the open chunk were lost)"
+            f"{self._metadata().message_count} messages written before it ({len(lost)} message(s) of the open "
+            "chunk lost)"
         )
         raise BagError(self._failure) from None
 
