@@ -50,13 +50,13 @@ def test_threshold_slows_parks_and_restores_after_calm():
 
 
 def test_threshold_rejects_bad_parameters():
-    with pytest.raises(ConfigError, match="threshold.park_m"):
+    with pytest.raises(ConfigError, match=r"threshold\.park_m"):
         ThresholdPolicy(slow_m=0.2, park_m=0.1)
-    with pytest.raises(ConfigError, match="threshold.park_floor_m"):
+    with pytest.raises(ConfigError, match=r"threshold\.park_floor_m"):
         ThresholdPolicy(0.1, 0.2, park_floor_m=13.0).reset(CTX)
-    with pytest.raises(ConfigError, match="policy"):
+    with pytest.raises(ConfigError, match=r"policy"):
         make_policy("magic")
-    with pytest.raises(ConfigError, match="policy.forecast"):
+    with pytest.raises(ConfigError, match=r"policy\.forecast"):
         make_policy("forecast", {"horizon": 3})
 
 

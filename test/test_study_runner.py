@@ -46,7 +46,7 @@ def test_study_file_expands_to_the_grid(tmp_path):
     assert {c["policy_label"] for c in cases} == {"none", "threshold[calm_s=10]", "threshold[calm_s=20]"}
     assert len({c["hash"] for c in cases}) == 6
     f.write_text(STUDY.replace("slow_m: 0.05", "slow_m: 0.5"))
-    with pytest.raises(ConfigError, match="threshold.park_m"):
+    with pytest.raises(ConfigError, match=r"threshold\.park_m"):
         runner.load_study(f)
 
 

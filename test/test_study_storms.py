@@ -32,7 +32,7 @@ def test_wind_derivatives_are_those_of_the_speed():
     w = WindHistory(ramp_s=100.0, peak_s=50.0, decay_s=100.0, gust_intensity=0.2, seed=3)
     h = 1e-3
     for t in (20.0, 80.0, 130.0, 190.0):
-        u0, u1, u2 = w.speed(t)
+        _, u1, u2 = w.speed(t)
         up, um = w.speed(t + h), w.speed(t - h)
         assert u1 == pytest.approx((up[0] - um[0]) / (2 * h), rel=1e-5, abs=1e-8)
         assert u2 == pytest.approx((up[1] - um[1]) / (2 * h), rel=1e-5, abs=1e-8)
@@ -81,13 +81,13 @@ def test_storm_is_seeded():
 
 def test_storm_spec_errors_name_the_field():
     base = {"freq_hz": [0.2, 0.18], "damping_ratio": 0.015, "seed": 1}
-    with pytest.raises(ConfigError, match="storm.freq_hz"):
+    with pytest.raises(ConfigError, match=r"storm\.freq_hz"):
         storm_from_spec({"damping_ratio": 0.01, "seed": 1})
     with pytest.raises(ConfigError, match=r"storm\.response\.exponent"):
         storm_from_spec({**base, "response": {"exponent": -1.0}})
     with pytest.raises(ConfigError, match=r"storm\.wind\.gusts"):
         storm_from_spec({**base, "wind": {"gusts": 1}})
-    with pytest.raises(ConfigError, match="storm.kind"):
+    with pytest.raises(ConfigError, match=r"storm\.kind"):
         storm_from_spec({**base, "kind": "hurricane"})
 
 
@@ -110,9 +110,9 @@ def test_storm_from_accel_csv_recovers_a_sinusoid(tmp_path):
 def test_storm_from_accel_csv_rejects_bad_files(tmp_path):
     p = tmp_path / "bad.csv"
     p.write_text("time,ax\n0,1\n")
-    with pytest.raises(ConfigError, match="needs columns"):
+    with pytest.raises(ConfigError, match=r"needs columns"):
         storm_from_accel_csv(p)
-    with pytest.raises(ConfigError, match="existing CSV"):
+    with pytest.raises(ConfigError, match=r"existing CSV"):
         storm_from_accel_csv(tmp_path / "missing.csv")
 
 

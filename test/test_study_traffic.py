@@ -32,13 +32,13 @@ def test_populations_weight_the_destinations():
 
 
 def test_traffic_spec_errors_name_the_field():
-    with pytest.raises(ConfigError, match="traffic.period"):
+    with pytest.raises(ConfigError, match=r"traffic\.period"):
         TrafficSpec(period="lunch").validated(5)
-    with pytest.raises(ConfigError, match="traffic.populations"):
+    with pytest.raises(ConfigError, match=r"traffic\.populations"):
         TrafficSpec(populations=(1.0, 2.0)).validated(5)
-    with pytest.raises(ConfigError, match="traffic.mix"):
+    with pytest.raises(ConfigError, match=r"traffic\.mix"):
         TrafficSpec(mix=(0.5, 0.5, 0.5)).validated(5)
-    with pytest.raises(ConfigError, match="traffic.colour"):
+    with pytest.raises(ConfigError, match=r"traffic\.colour"):
         TrafficSpec.from_mapping({"colour": "red"})
 
 
