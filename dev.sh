@@ -2,7 +2,8 @@
 # One entry point for a fresh machine: creates .venv/ (reused when present),
 # installs the package and its dependencies, then runs what you ask for.
 #   bash dev.sh demo      the main job (liftsim demo on the embedded default)
-#   bash dev.sh test      ruff, mypy and the test suite
+#   bash dev.sh test      ruff, mypy and the whole test suite (what CI runs)
+#   bash dev.sh test-fast ruff, mypy and the tests not marked slow (the development lane, a few minutes)
 #   bash dev.sh <args>    any liftsim sub-command, e.g. bash dev.sh frequencies config/highrise.yaml
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -34,6 +35,11 @@ case "$cmd" in
     set -e
     # pytest exit 5 = no tests collected: that is a failure for us.
     exit "$rc"
+    ;;
+  test-fast)
+    "$venv/bin/ruff" check liftsim_ros test
+    "$venv/bin/mypy" liftsim_ros
+    exec "$venv/bin/python" -m pytest -m "not slow" "$@"
     ;;
   *)
     exec "$venv/bin/liftsim" "$cmd" "$@"

@@ -117,7 +117,7 @@ TOPICS: tuple[Topic, ...] = (
         "m",
         "hoistway",
         STATE_QOS,
-        "controllers / operator",
+        "controllers / operator / sway_operation",
         "target car height (m above the bottom landing); the drive replans smoothly",
     ),
     Topic(
@@ -127,7 +127,7 @@ TOPICS: tuple[Topic, ...] = (
         "m/s",
         "-",
         STATE_QOS,
-        "controllers",
+        "controllers / sway_operation",
         "speed limit (m/s, > 0); the drive replans the running trip under it",
     ),
     Topic(
