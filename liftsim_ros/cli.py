@@ -51,6 +51,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warnings(command: str) -> None:
+    """Warnings meant for the user (a damaged bag, recovered data) as one line each on stderr,
+    without Python's source-line echo."""
+    import warnings
+
+    previous = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, UserWarning) and category.__module__.startswith("liftsim_ros"):
+            print(f"liftsim {command}: warning: {message}", file=sys.stderr)
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -61,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"liftsim {args.command}: not implemented yet", file=sys.stderr)
         return 2
     mod = importlib.import_module(f"liftsim_ros.commands.{args._module}")
+    _one_line_warnings(args.command)
     try:
         return int(mod.run(args) or 0)
     except LiftsimError as exc:

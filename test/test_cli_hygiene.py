@@ -273,3 +273,16 @@ def test_parsed_values_are_finite() -> None:
     assert all(math.isfinite(v) for v in (args.speed, args.band))
     run_args = cli.build_parser().parse_args(["run", "--trips", "236,0"])
     assert run_args.trips == [236.0, 0.0]
+
+
+def test_bag_warnings_are_one_line(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    import warnings
+
+    from liftsim_ros.io.mcap_file import BagRecoveryWarning
+
+    monkeypatch.setattr(warnings, "showwarning", warnings.showwarning)  # restored after the test
+    cli._one_line_warnings("report")
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        warnings.warn("x.mcap: chunk at byte offset 12 is damaged", BagRecoveryWarning, stacklevel=1)
+    assert capsys.readouterr().err == "liftsim report: warning: x.mcap: chunk at byte offset 12 is damaged\n"
