@@ -145,6 +145,7 @@ def test_simulate_refuses_an_existing_bag_and_a_bad_config(
     assert "car_kg" in err and "-5.0" in err
 
 
+@pytest.mark.slow
 def test_resim_copies_inputs_bit_exactly_and_changes_outputs(
     sim_bag: tuple[Path, Path, str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

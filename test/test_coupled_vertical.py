@@ -226,6 +226,7 @@ def test_static_equilibrium_and_free_bodies(case, seed):
     assert k_ma * q[d["y_ma_m"]] == pytest.approx(-dw, rel=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("roping", [1, 2])
 def test_car_body_responds_at_twice_the_sway_frequency(case, seed, seed2, roping):
     """Sway at Ω drives the coupled vertical structure at 2Ω: the car body (on its isolation
@@ -541,6 +542,7 @@ def test_nroping_case_builds_2to1_lateral_geometry(tmp_path, case):
     assert abs(trip.sample(3.0)[2]) > 0.5  # the first instant really is accelerating
 
 
+@pytest.mark.slow
 def test_trip_matches_the_standalone_seed001_model(seed2):
     """A 2:1 trip (20 → 60 m at 2 m/s, 1 m/s², 1 m/s³), PI speed loop, no sway: the coupled model
     (elastic DOFs from the static state carried along the profile, rigid-body inertia and ideal
@@ -643,6 +645,7 @@ def test_falls_leave_the_vertical_structure_unchanged(case, seed2):
             np.testing.assert_allclose(y[v6:, v6:], x[v4:, v4:], rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_parked_2to1_falls_swing_together_and_add_their_stretching(case, seed2):
     """Car parked at 84 m, a third of the thesis sway, 2:1. Parked, the two falls of a sling have
     the same length, tension, material speed (0) and end motions, so they swing alike (to 1e-9);

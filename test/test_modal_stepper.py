@@ -41,6 +41,7 @@ def test_propagators_equal_the_matrix_exponential(ratio):
         np.testing.assert_allclose([y, dy], ref, rtol=1e-7, atol=1e-9 * (1 + abs(ref).max()))
 
 
+@pytest.mark.slow
 def test_stiff_speed_loop_gets_through_and_agrees_with_midpoint():
     """2:1 on the thesis shaft, PI speed loop (default gains), thesis sway, car leaving the bottom
     landing: the modal stepper (0.1 s steps) against the midpoint rule at 5 ms over 25 s

@@ -203,6 +203,7 @@ def test_energy_decays_with_damping(highrise_dict):
 # --------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_forced_response_converges_with_mode_count(highrise_dict):
     """Stationary car at 84 m, thesis sway (linear model): V(s) histories (20 s) for N = 2, 4, 8 vs N = 16.
 

@@ -102,6 +102,7 @@ def test_rig_frequencies_match_fd(rig_dict):
         assert rel.max() < 0.01
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("roping", "section"), [(1, 0), (2, 0), (2, 4)])
 def test_moving_car_history_matches_fd(highrise_dict, roping, section):
     """Car-side suspension rope while the car travels 20 → 150 m at 4 m/s through its 0.30 Hz resonance.

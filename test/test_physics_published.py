@@ -103,6 +103,7 @@ def _window_max(res, x: np.ndarray, t0: float, t1: float) -> float:
     return float(np.abs(x[sel]).max())
 
 
+@pytest.mark.slow
 def test_rig_mass_moves_longitudinally_at_twice_the_excitation(rig_run):
     """Thesis Fig. 3.42: under 0.40 Hz lateral excitation the end mass moves vertically at 0.80 Hz."""
     model, _, res = rig_run
@@ -112,6 +113,7 @@ def test_rig_mass_moves_longitudinally_at_twice_the_excitation(rig_run):
     assert peak == pytest.approx(0.80, abs=0.011)
 
 
+@pytest.mark.slow
 def test_rig_whirling_out_of_plane_growth(rig, rig_run):
     """Whirling (1:1 internal resonance): the out-of-plane motion grows from a 1e-6 m seed.
 
@@ -261,6 +263,7 @@ def test_vertical_frequencies_one_rope_interpretation(highrise_dict):
     assert a_one.vertical_hz(0.0)[0] / 1.074 - 1.0 > 1.4  # one_rope misses the thesis by +145 %
 
 
+@pytest.mark.slow
 def test_car_vertical_response_at_twice_the_sway_frequency(highrise_dict):
     """Thesis Fig. 4.27: sway at Ω drives the vertical masses at 2Ω.
 
@@ -301,6 +304,7 @@ def test_car_vertical_response_at_twice_the_sway_frequency(highrise_dict):
 # --------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_resonance_passage_heights(highrise):
     """Car-side primary resonances with the 0.30 Hz sway along the travel (resonance map).
 
@@ -366,6 +370,7 @@ def _trip_peak(case: LiftCase, v_max: float, dt_s: float) -> tuple[float, float]
     return best, where
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("nonlinear", [False, True])
 def test_slower_passage_gives_larger_amplitude(highrise_dict, nonlinear):
     """Thesis Ch. 5: the car-side suspension rope's amplitude is larger at 4 m/s than at 15 m/s.
@@ -385,6 +390,7 @@ def test_slower_passage_gives_larger_amplitude(highrise_dict, nonlinear):
     assert slow > 1.15 * fast
 
 
+@pytest.mark.slow
 def test_slack_rope_is_detected(highrise_dict):
     """BUG (engine): a rope whose total tension goes negative is integrated on silently.
 
