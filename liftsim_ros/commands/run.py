@@ -1,6 +1,10 @@
 """``liftsim run [config]``: the live twin on wall time (building_sway, drive_profile, twin [+ monitors]).
 
 Runs until Ctrl-C (or ``--duration``), printing the twin's health every few seconds.
+A watchdog reports a dead executor thread or a node silent for ``--silent-s`` (3 s);
+the command exits 1 with the reason on a dead thread or a silence lasting
+``--give-up-s`` (10 s). Callback exceptions never end the run: they are caught at the
+node boundary and reported as ERROR on /diagnostics (see ``nodes/ros_env.py``).
 ROS parameters come from ``<params-dir>/<node>.yaml`` when present; the case file given
 on the command line overrides every node's ``case`` parameter.
 """
@@ -57,6 +61,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--discovery", choices=tuple(DISCOVERY), default="localhost",
                    help="DDS discovery range: localhost (default: nothing leaves this host), subnet (the "
                    "LAN may see and drive the twin), env (keep ROS_AUTOMATIC_DISCOVERY_RANGE as set)")
+    p.add_argument("--silent-s", type=bounded_float(0.5, 600.0, unit="s"), default=3.0,
+                   help="report a node with no callback for this long, or a dead executor thread (default 3)")
+    p.add_argument("--give-up-s", type=bounded_float(0.5, 3600.0, unit="s"), default=10.0,
+                   help="exit 1 when a node stays silent this long (a dead executor thread: at once; default 10)")
     p.add_argument("--status-every", type=bounded_float(0.1, 3600.0, unit="s"), default=5.0,
                    help="seconds between status lines")
     add_view_arguments(p)
@@ -75,8 +83,11 @@ def build_params(args: argparse.Namespace) -> dict[str, dict[str, object]]:
 
 
 def run(args: argparse.Namespace) -> int:
+    import sys
+
     discovery = apply_discovery(getattr(args, "discovery", "localhost"))  # before rclpy loads
-    from liftsim_ros.nodes.graph import CORE_NODES, Graph
+
+    from liftsim_ros.nodes.graph import CORE_NODES, Graph, Watchdog
     from liftsim_ros.nodes.messages import LEVEL_NAMES
 
     nodes = list(CORE_NODES) + ([] if args.no_monitors else [n for n in MONITORS if available(n)]) + view_nodes(args)
@@ -88,17 +99,23 @@ def run(args: argparse.Namespace) -> int:
     with Graph(nodes, use_sim_time=False, params=build_params(args), param_files=files, domain_id=args.domain_id) as g:
         twin = g["twin"]
         start_recording(g, args, str(Path(args.config).resolve()) if args.config else "")  # finished by the graph
+        # the watchdog reports a dead executor thread or a node silent for silent_s; it gives up
+        # (this command exits 1 with the reason) on a dead thread or a silence lasting give_up_s
+        dog = Watchdog(g, silent_s=args.silent_s, give_up_s=args.give_up_s, on_fatal=lambda reason: None).start()
         next_status = t_start + args.status_every
         try:
             while args.duration <= 0 or time.monotonic() - t_start < args.duration:
                 time.sleep(0.1)
+                if dog.fatal:
+                    print(f"liftsim run: stopping, the graph cannot recover: {dog.fatal}", file=sys.stderr, flush=True)
+                    return 1
                 if time.monotonic() >= next_status:
                     next_status += args.status_every
-                    level, message, v = twin.report()  # type: ignore[attr-defined]
+                    level, message, v = twin.status.current()  # type: ignore[attr-defined]
                     print(
                         f"[{time.monotonic() - t_start:7.1f} s] twin {LEVEL_NAMES[level]}: {message}; "
-                        f"lag {1e3 * float(v['lag_s']):.1f} ms, missed {v['missed_deadlines']}, "
-                        f"ticks {v['ticks']}, forecasts {v['forecasts']}",
+                        f"lag {1e3 * float(v.get('lag_s', 0.0)):.1f} ms, missed {v.get('missed_deadlines')}, "
+                        f"ticks {v.get('ticks')}, forecasts {v.get('forecasts')}",
                         flush=True,
                     )
         except KeyboardInterrupt:

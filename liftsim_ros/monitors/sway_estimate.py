@@ -1,10 +1,14 @@
-"""Live building sway from a top-floor accelerometer (physics.md §3, source 3).
+"""Live building sway from a top-floor accelerometer (docs/model.md, live sway source).
 
-Three pieces, each fed explicitly stamped samples (``t_ns`` integer nanoseconds; time
+Four pieces, each fed explicitly stamped samples (``t_ns`` integer nanoseconds; time
 is always injected, never read from a clock):
 
-* :class:`SampleValidator` rejects NaN/inf, absurd magnitudes, stamps going backwards or
-  repeated, and gaps; it counts rejections per reason and reports staleness.
+* :class:`SampleValidator` rejects invalid stamp fields, stamps ahead of the clock,
+  NaN/inf, absurd magnitudes, stamps going backwards or repeated, and gaps; it counts
+  rejections per reason and reports staleness.
+* :class:`Resampler` puts samples arriving at any rate (1 Hz to 10 kHz) on the
+  integrator's fixed grid (box average of the dense stream, band-limited interpolation
+  of a sparse one), so the displacement does not depend on the sensor's rate.
 * :class:`AccelToDisplacement` turns horizontal acceleration (m/s²) into displacement (m)
   by drift-free double integration: a stable IIR filter (see its docstring).
 * :class:`SwayEstimator` estimates the dominant sway frequency (Hz) and amplitude (m)
@@ -13,6 +17,7 @@ is always injected, never read from a clock):
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -39,9 +44,12 @@ REJECT_NAN = "nan"
 REJECT_INF = "inf"
 REJECT_MAGNITUDE = "magnitude"
 REJECT_GAP = "gap"
+REJECT_FUTURE = "future"
+REJECT_SEC = "sec_range"
+REJECT_NANOSEC = "nanosec_range"
 REASON_CODES = (
     OK, REJECT_STAMP_TYPE, REJECT_BACKWARDS, REJECT_DUPLICATE, REJECT_NAN, REJECT_INF,
-    REJECT_MAGNITUDE, REJECT_GAP,
+    REJECT_MAGNITUDE, REJECT_GAP, REJECT_FUTURE, REJECT_SEC, REJECT_NANOSEC,
 )
 
 
@@ -66,8 +74,12 @@ _ACCEPTED = SampleVerdict(True, OK)
 class SampleValidator:
     """Checks accelerometer samples (t_ns, a_x, a_y) where they enter.
 
-    Rules, in order: t_ns an int; t_ns strictly after the reference stamp (else
-    "backwards" or "duplicate"); a_x, a_y finite ("nan", "inf"); |a| = hypot(a_x, a_y) ≤
+    Rules, in order: (:meth:`check_fields`, on the message's stamp) sec within int32 and
+    >= 0, nanosec in [0, 1e9) ("sec_range", "nanosec_range"); t_ns an int; with now_ns,
+    t_ns at most max_future_s ahead of the receiver's clock ("future": such a stamp is
+    never adopted as the reference, so it cannot make later valid samples look
+    backwards); t_ns strictly after the reference stamp (else "backwards" or "duplicate");
+    a_x, a_y finite ("nan", "inf"); |a| = hypot(a_x, a_y) ≤
     max_abs_m_s2 ("magnitude"); t_ns − reference ≤ max_gap_s ("gap"). The reference is the
     last accepted stamp; a rejected sample does not move it, except a gap, which is
     rejected with resync=True and becomes the new reference (the stream restarts there,
@@ -76,9 +88,11 @@ class SampleValidator:
     """
 
     def __init__(
-        self, max_abs_m_s2: float = 5.0, max_gap_s: float = 0.5, stale_after_s: float = 2.0
+        self, max_abs_m_s2: float = 5.0, max_gap_s: float = 0.5, stale_after_s: float = 2.0,
+        max_future_s: float = 0.25,
     ):
         self.max_abs_m_s2 = _positive("max_abs_m_s2", max_abs_m_s2)
+        self.max_future_ns = round(_positive("max_future_s", max_future_s) * NS_PER_S)
         self.max_gap_ns = round(_positive("max_gap_s", max_gap_s) * NS_PER_S)
         self.stale_after_ns = round(_positive("stale_after_s", stale_after_s) * NS_PER_S)
         self._ref_ns: int | None = None
@@ -89,11 +103,27 @@ class SampleValidator:
         self.counts[code] += 1
         return SampleVerdict(False, code, reason, resync)
 
-    def check(self, t_ns: int, a_x: float, a_y: float) -> SampleVerdict:
-        """Validate one sample: t_ns (int ns), a_x, a_y (m/s²)."""
+    def check_fields(self, sec: int, nanosec: int, field: str = "header.stamp") -> SampleVerdict | None:
+        """The stamp's fields as received (before they are combined into ns): a rejected
+        verdict (counted), or None when they are valid."""
+        from liftsim_ros.monitors import input_checks as ic
+
+        v = ic.check_time_fields(sec, nanosec, field)
+        if v.accepted:
+            return None
+        return self._reject(REJECT_SEC if v.code == ic.SEC_RANGE else REJECT_NANOSEC, v.message)
+
+    def check(self, t_ns: int, a_x: float, a_y: float, now_ns: int | None = None) -> SampleVerdict:
+        """Validate one sample: t_ns (int ns), a_x, a_y (m/s²); now_ns: the receiver's clock (int ns)."""
         if isinstance(t_ns, bool) or not isinstance(t_ns, (int, np.integer)):
             return self._reject(REJECT_STAMP_TYPE, f"t_ns = {t_ns!r}: must be integer nanoseconds")
         t_ns = int(t_ns)
+        if now_ns is not None and t_ns - now_ns > self.max_future_ns:
+            return self._reject(
+                REJECT_FUTURE,
+                f"t_ns = {t_ns}: {(t_ns - now_ns) / NS_PER_S:.6g} s ahead of the clock "
+                f"(max_future_s = {self.max_future_ns / NS_PER_S:g}); dropped, not used as the reference",
+            )
         ref = self._ref_ns
         if ref is not None and t_ns < ref:
             return self._reject(
@@ -156,6 +186,125 @@ def _bilinear_section(num: tuple[float, float, float], den: tuple[float, float, 
     b = (n2 * kk + n1 * k + n0, 2.0 * (n0 - n2 * kk), n2 * kk - n1 * k + n0)
     a = (d2 * kk + d1 * k + d0, 2.0 * (d0 - d2 * kk), d2 * kk - d1 * k + d0)
     return (b[0] / a[0], b[1] / a[0], b[2] / a[0], a[1] / a[0], a[2] / a[0])
+
+
+class Resampler:
+    """Two-axis samples at any rate onto a fixed grid of period 1/fs_hz (grid times k/fs_hz, int ns).
+
+    The double integrator (:class:`AccelToDisplacement`) is a discrete filter designed for
+    one sample rate; fed at another it integrates the wrong time step (a 7 kHz stream read
+    as 50 Hz is 140× too fast). This puts every stream on the integrator's grid first:
+
+    * dense input (median interval of the last 8 samples ≤ linear_max_interval_s, 50 ms,
+      i.e. ≥ 20 Hz): the value at grid time g is the mean over [g − 1/fs, g] of the
+      piecewise-linear signal through the samples (a box anti-alias filter; for a 0.3 Hz
+      sway at 20 Hz the linear interpolation loses < 0.1 %, the box 0.006 %);
+    * sparse input (< 20 Hz): the normalised Lanczos kernel of order ``lanczos_a`` (6) on
+      the samples, evaluated at the centre g − 1/(2 fs) of the same box (amplitude error
+      < 0.4 % up to 0.3 cycles per input sample, i.e. a 0.3 Hz sway sampled at 1 Hz).
+
+    A grid value is emitted once the samples it needs have arrived: the dense path waits
+    for the first sample at or after g, the sparse one for ``lanczos_a`` samples after g
+    (6 s at 1 Hz, the price of interpolating a sway sampled barely above its Nyquist rate).
+    Stamps must increase (the validator sees to that); :meth:`reset` after a gap.
+    """
+
+    def __init__(self, fs_hz: float, linear_max_interval_s: float = 0.05, lanczos_a: int = 6):
+        self.fs_hz = _positive("fs_hz", fs_hz)
+        self.period_ns = round(NS_PER_S / self.fs_hz)
+        self.linear_max_interval_ns = round(_positive("linear_max_interval_s", linear_max_interval_s) * NS_PER_S)
+        if not isinstance(lanczos_a, int) or isinstance(lanczos_a, bool) or not 2 <= lanczos_a <= 16:
+            raise ConfigError("lanczos_a", lanczos_a, "must be an integer in [2, 16]")
+        self.a = lanczos_a
+        self.reset()
+
+    def reset(self) -> None:
+        self._t: list[int] = []
+        self._x: list[float] = []
+        self._y: list[float] = []
+        self._cx: list[float] = []  # running integrals of the piecewise-linear signal (unit·ns)
+        self._cy: list[float] = []
+        self._next_g: int | None = None
+
+    def _interval_ns(self) -> float:
+        t = self._t
+        n = min(len(t) - 1, 8)
+        return (t[-1] - t[-1 - n]) / n if n > 0 else float(self.period_ns)
+
+    def push(self, t_ns: int, a_x: float, a_y: float) -> list[tuple[int, float, float]]:
+        """Add a sample (t_ns int ns, increasing); returns the grid samples (g_ns, x, y) now complete."""
+        t_ns = int(t_ns)
+        t = self._t
+        if t and t_ns <= t[-1]:
+            raise ConfigError("t_ns", t_ns, f"must be > the previous stamp {t[-1]}")
+        if t:
+            dt = t_ns - t[-1]
+            self._cx.append(self._cx[-1] + 0.5 * (a_x + self._x[-1]) * dt)
+            self._cy.append(self._cy[-1] + 0.5 * (a_y + self._y[-1]) * dt)
+        else:
+            self._cx.append(0.0)
+            self._cy.append(0.0)
+        t.append(t_ns)
+        self._x.append(float(a_x))
+        self._y.append(float(a_y))
+        if self._next_g is None:  # the first grid time whose box starts at or after the first sample
+            self._next_g = -(-t_ns // self.period_ns) * self.period_ns + self.period_ns
+        out: list[tuple[int, float, float]] = []
+        dense = self._interval_ns() <= self.linear_max_interval_ns
+        while True:
+            g = self._next_g
+            val = self._box(g) if dense else self._lanczos(g - self.period_ns // 2)
+            if val is None:
+                break
+            out.append((g, val[0], val[1]))
+            self._next_g = g + self.period_ns
+        self._trim()
+        return out
+
+    def _trim(self) -> None:
+        assert self._next_g is not None
+        i = bisect.bisect_right(self._t, self._next_g - self.period_ns) - 1
+        i = min(i, len(self._t) - (2 * self.a + 1))
+        if i > 64:  # drop in blocks (list deletes are O(n))
+            for arr in (self._t, self._x, self._y, self._cx, self._cy):
+                del arr[:i]
+
+    def _integral(self, tq: int) -> tuple[float, float]:
+        """Running integrals at tq (within the samples' span)."""
+        t, x, y = self._t, self._x, self._y
+        j = bisect.bisect_right(t, tq) - 1
+        if j >= len(t) - 1:
+            return self._cx[-1], self._cy[-1]
+        tau = tq - t[j]
+        f = tau / (t[j + 1] - t[j])
+        ix = self._cx[j] + tau * (x[j] + 0.5 * f * (x[j + 1] - x[j]))
+        iy = self._cy[j] + tau * (y[j] + 0.5 * f * (y[j + 1] - y[j]))
+        return ix, iy
+
+    def _box(self, g: int) -> tuple[float, float] | None:
+        """Mean of the piecewise-linear signal over [g − T, g]; None until a sample at or after g."""
+        t = self._t
+        lo = g - self.period_ns
+        if t[-1] < g or len(t) < 2 or lo < t[0]:
+            return None if t[-1] < g or len(t) < 2 else (self._x[-1], self._y[-1])
+        hx, hy = self._integral(g)
+        lx, ly = self._integral(lo)
+        return (hx - lx) / self.period_ns, (hy - ly) / self.period_ns
+
+    def _lanczos(self, tc: int) -> tuple[float, float] | None:
+        """Lanczos-a interpolation at time tc; None until a samples after tc have arrived."""
+        t = self._t
+        i = bisect.bisect_right(t, tc) - 1  # t[i] <= tc < t[i+1]
+        a = self.a
+        if i < 0 or i + a >= len(t):
+            return None if i + a >= len(t) else (self._x[0], self._y[0])
+        lo, hi = max(i - a + 1, 0), i + a
+        idx = np.arange(lo, hi + 1)
+        u = i + (tc - t[i]) / (t[i + 1] - t[i])  # position in sample units, from the local spacing
+        d = u - idx
+        w = np.sinc(d) * np.sinc(d / a)
+        w /= np.sum(w)
+        return float(w @ np.asarray(self._x[lo : hi + 1])), float(w @ np.asarray(self._y[lo : hi + 1]))
 
 
 class AccelToDisplacement:

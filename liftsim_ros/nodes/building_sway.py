@@ -6,17 +6,22 @@ case (str, "" = embedded high-rise), source (harmonic | stochastic | live | repl
 "" = the case's sway kind), rate_hz (50, synthetic output rate), estimate_rate_hz (1);
 harmonic overrides amp_in_plane_m, freq_in_plane_hz, amp_out_of_plane_m,
 freq_out_of_plane_hz (< 0: from the case), ramp_s; stochastic record_s (600);
-live: sensor_rate_hz (50), highpass_hz (0.05), max_abs_m_s2 (5), max_gap_s (0.5),
-stale_after_s (2); replay: replay_topic, max_displacement_m (5); estimate window_s (60).
+live: sensor_rate_hz (50: the integrator's rate; the sensor may run at any rate from 1 Hz
+to 10 kHz), highpass_hz (0.05), max_abs_m_s2 (5), max_gap_s (0.5), stale_after_s (2),
+max_future_s (0.25: stamps further ahead of the node's clock are rejected);
+replay: replay_topic, max_displacement_m (5); estimate window_s (60).
 
 Sources
 -------
 - harmonic / stochastic: sampled at the node's ROS time t (absolute seconds of the
   clock, so a forecast built from the same parameters is in phase). The harmonic
   estimate is the source's own frequency and amplitude (exact, valid).
-- live: ``/building/sway/accel`` samples are validated (SampleValidator: NaN, inf,
-  magnitude, backwards/duplicate stamps, gaps), integrated drift-free
-  (AccelToDisplacement) and republished at the sensor rate, stamped with the sample.
+- live: ``/building/sway/accel`` samples are validated (SampleValidator: stamp fields
+  (int32 sec, nanosec < 1e9), stamps ahead of the clock, NaN, inf, magnitude,
+  backwards/duplicate stamps, gaps), put on the integrator's grid at sensor_rate_hz
+  (Resampler: box average of a fast stream, band-limited interpolation of a slow one),
+  integrated drift-free (AccelToDisplacement) and published at sensor_rate_hz, stamped
+  with the grid time (k / sensor_rate_hz on the sensor's clock).
   Rejected samples are counted per reason and reported on /diagnostics (WARN for 2 s
   after a reject). With no accepted sample for stale_after_s the node is STALE:
   nothing is published on displacement/state and the estimate says valid = 0.
@@ -36,7 +41,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from liftsim_ros.errors import ConfigError
 from liftsim_ros.io import messages as m
-from liftsim_ros.monitors.sway_estimate import AccelToDisplacement, SampleValidator, SwayEstimator
+from liftsim_ros.monitors.sway_estimate import AccelToDisplacement, Resampler, SampleValidator, SwayEstimator
 from liftsim_ros.nodes.ros_env import StatusReporter, Ticker, declare, load_case_parameter, now_ns, spin_node, topic_qos
 from liftsim_ros.physics.sway import HarmonicSway, StochasticSway
 
@@ -56,7 +61,7 @@ class _Differentiator:
 
     def update(self, t_ns: int, d: np.ndarray) -> np.ndarray:
         v, a = np.zeros(2), np.zeros(2)
-        if self._t is not None:
+        if self._t is not None and t_ns > self._t:
             dt = (t_ns - self._t) / m.NS_PER_S
             v = (d - self._d) / dt
             a = (v - self._v) / dt
@@ -74,7 +79,7 @@ class BuildingSwayNode(Node):
             "amp_in_plane_m": -1.0, "freq_in_plane_hz": -1.0, "amp_out_of_plane_m": -1.0,
             "freq_out_of_plane_hz": -1.0, "ramp_s": 0.0, "record_s": 600.0,
             "sensor_rate_hz": 50.0, "highpass_hz": 0.05, "max_abs_m_s2": 5.0, "max_gap_s": 0.5,
-            "stale_after_s": 2.0, "replay_topic": "/replay/building/sway/displacement",
+            "stale_after_s": 2.0, "max_future_s": 0.25, "replay_topic": "/replay/building/sway/displacement",
             "max_displacement_m": 5.0, "window_s": 60.0,
         })  # fmt: skip
         self.source = str(p["source"]) or (spec.kind if spec.kind in SOURCES else "harmonic")
@@ -112,7 +117,10 @@ class BuildingSwayNode(Node):
         else:
             self.synth = None
         limit = float(p["max_abs_m_s2"] if self.source == "live" else p["max_displacement_m"])
-        self.validator = SampleValidator(limit, float(p["max_gap_s"]), float(p["stale_after_s"]))
+        self.validator = SampleValidator(
+            limit, float(p["max_gap_s"]), float(p["stale_after_s"]), float(p["max_future_s"])
+        )
+        self.resampler = Resampler(float(p["sensor_rate_hz"]))
         self.integrator = AccelToDisplacement(float(p["sensor_rate_hz"]), float(p["highpass_hz"]))
         self.estimator = SwayEstimator(window_s=float(p["window_s"]))
         self.diff = _Differentiator()
@@ -153,9 +161,14 @@ class BuildingSwayNode(Node):
         return self.ticker is None or self.ticker.caught_up(t_ns)
 
     # -- live / replay -----------------------------------------------------------
-    def _validate(self, t_ns: int, x: float, y: float) -> bool:
-        v = self.validator.check(t_ns, x, y)
+    def _validate(self, stamp: object, x: float, y: float) -> int | None:
+        """The sample's stamp (int ns) if it is accepted, else None (rejected, counted, reported)."""
+        v = self.validator.check_fields(stamp.sec, stamp.nanosec)  # type: ignore[attr-defined]
+        t_ns = m.time_to_ns(stamp)
+        if v is None:
+            v = self.validator.check(t_ns, x, y, now_ns(self))
         if v.resync:
+            self.resampler.reset()
             self.integrator.reset()
             self.estimator.reset()
             self.diff.reset()
@@ -163,22 +176,24 @@ class BuildingSwayNode(Node):
             self.last_reject = f"{v.code}: {v.reason}"
             self._last_reject_ns = now_ns(self)
             self.status.check_level()
-            return False
+            return None
         if self.stale:
             self.stale = False
             self.status.check_level()
-        return True
+        return t_ns
 
     def on_accel(self, msg: Imu) -> None:
-        t_ns, (ax, ay, _) = m.imu_from_msg(msg)
-        if self._validate(t_ns, ax, ay):
-            d = np.array(self.integrator.update(t_ns, ax, ay))
-            self._accepted(t_ns, d)
+        a = msg.linear_acceleration
+        t_ns = self._validate(msg.header.stamp, float(a.x), float(a.y))
+        if t_ns is not None:
+            for g_ns, ax, ay in self.resampler.push(t_ns, float(a.x), float(a.y)):
+                self._accepted(g_ns, np.array(self.integrator.update(g_ns, ax, ay)))
 
     def on_replay(self, msg: Vector3Stamped) -> None:
-        t_ns, (dx, dy) = m.sway_displacement_from_msg(msg)
-        if self._validate(t_ns, dx, dy):
-            self._accepted(t_ns, np.array([dx, dy]))
+        v = msg.vector
+        t_ns = self._validate(msg.header.stamp, float(v.x), float(v.y))
+        if t_ns is not None:
+            self._accepted(t_ns, np.array([float(v.x), float(v.y)]))
 
     def _accepted(self, t_ns: int, d: np.ndarray) -> None:
         self._publish(t_ns, self.diff.update(t_ns, d))
@@ -187,6 +202,7 @@ class BuildingSwayNode(Node):
     def on_watchdog(self) -> None:
         if not self.stale and self.validator.is_stale(now_ns(self)):
             self.stale = True
+            self.resampler.reset()
             self.integrator.reset()
             self.estimator.reset()
             self.diff.reset()

@@ -8,14 +8,35 @@ v_max_m_s / a_max_m_s2 / j_max_m_s3 (<= 0: the case's drive), state_rate_hz (100
 trips (double list of stop heights in m after the start, e.g. [236.0, 0.0] for a
 bottom-top-bottom round trip; [] = none), trips_floors (integer list of floor indices,
 used when trips is empty), dwell_s (dwell at intermediate stops), start_delay_s (the
-scripted sequence starts this long after the first clock reading).
+scripted sequence starts this long after the first clock reading), min_speed_limit_m_s
+(0.1: the lowest speed limit accepted; travel / min_speed_limit_m_s must fit a Duration).
 
-Topics: /drive/command (Float64 target height) and /drive/speed_limit (Float64 m/s)
-replan from the state at the node's ROS time ("now") with SCurveTrip.plan(v0, a0);
-invalid values (non-finite, outside [0, travel], limit <= 0) are rejected and
-reported as WARN on /diagnostics. /drive/state at state_rate_hz, /drive/plan
-(latched) on every (re)plan with the whole remaining sequence. mode live: the state
-follows /drive/encoder (acceleration by differences), no plan is published.
+The drive's contract (also the contract table's text for these topics)
+-----------------------------------------------------------------------
+``/drive/speed_limit`` (Float64, m/s):
+
+- accepted in [min_speed_limit_m_s, rated], the rated speed being the drive's own
+  v_max_m_s (parameter, else the case's drive);
+- above the rated speed: **capped** to it (WARN on /diagnostics: "capped to <rated>");
+- non-finite or below min_speed_limit_m_s: **rejected** (WARN "ignored, limit unchanged");
+  the limit and the plan stay as they were;
+- an accepted limit **persists**: it applies to the running leg (replanned smoothly from
+  the current state), to the rest of the scripted trip (its legs are replanned, stops and
+  dwells kept) and to every later /drive/command, until the next limit; sending the rated
+  speed (or more) lifts it.
+
+``/drive/command`` (Float64, m above the bottom landing):
+
+- accepted in [0, travel]; non-finite or outside: **rejected** (WARN "ignored"), nothing
+  is replanned;
+- an accepted command **discards the rest of the scripted trip** and goes to the target
+  from the current state (position, velocity, acceleration) under the speed limit in force.
+
+Either input is also rejected (WARN, plan unchanged) when the resulting plan would not fit
+the message types (a duration or stamp beyond int32 seconds). /drive/state at
+state_rate_hz, /drive/plan (latched) on every (re)plan with the whole remaining sequence.
+mode live: the state follows /drive/encoder (acceleration by differences), no plan is
+published; limits and commands are validated and counted the same way.
 """
 
 from __future__ import annotations
@@ -31,6 +52,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from liftsim_ros.errors import ConfigError
 from liftsim_ros.io import messages as m
+from liftsim_ros.monitors import input_checks as ic
 from liftsim_ros.nodes.ros_env import StatusReporter, Ticker, declare, load_case_parameter, now_ns, spin_node, topic_qos
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip, Stationary, TripSequence
 
@@ -67,7 +89,9 @@ class DrivePlanner:
         return self.plan
 
     def speed_limit(self, t_s: float, v_max_m_s: float) -> Plan:
-        """New speed limit (capped at the drive's own): replan the running leg and the ones after it."""
+        """New speed limit (capped at the drive's own): replan the running leg and the ones after it.
+
+        The limit persists: it stays in self.limits for later legs and :meth:`go` commands."""
         self.limits = replace(self.base_limits, v_max_m_s=min(v_max_m_s, self.base_limits.v_max_m_s))
         keep = [leg for leg in self.legs if leg.t_end_s <= t_s]
         todo = [leg for leg in self.legs if leg.t_end_s > t_s]
@@ -91,7 +115,7 @@ class DriveProfileNode(Node):
         p = declare(self, {
             "mode": "plan", "floors_m": DOUBLES, "start_m": -1.0, "v_max_m_s": 0.0, "a_max_m_s2": 0.0,
             "j_max_m_s3": 0.0, "state_rate_hz": 100.0, "trips": DOUBLES, "trips_floors": INTS, "dwell_s": 5.0,
-            "start_delay_s": 1.0,
+            "start_delay_s": 1.0, "min_speed_limit_m_s": 0.1,
         })  # fmt: skip
         self.travel_m = case.installation.geometry.travel_m
         self.floors_m = [float(x) for x in p["floors_m"]] or list(case.installation.floors_m)
@@ -101,6 +125,13 @@ class DriveProfileNode(Node):
                 for k, dv in (("v_max_m_s", d.v_max_m_s), ("a_max_m_s2", d.a_max_m_s2), ("j_max_m_s3", d.j_max_m_s3))
             )
         )
+        self.min_speed_limit_m_s = float(p["min_speed_limit_m_s"])
+        if not (math.isfinite(self.min_speed_limit_m_s) and 0 < self.min_speed_limit_m_s <= lim.v_max_m_s):
+            raise ConfigError("min_speed_limit_m_s", self.min_speed_limit_m_s, f"must be in (0, {lim.v_max_m_s}] m/s")
+        if self.travel_m / self.min_speed_limit_m_s > ic.MAX_DURATION_S / 4:
+            raise ConfigError("min_speed_limit_m_s", self.min_speed_limit_m_s,
+                              "too low: a trip over the travel at it would not fit a Duration")  # fmt: skip
+        self.inputs = ic.RejectCounts()
         start = float(p["start_m"]) if float(p["start_m"]) >= 0 else case.scenario.trip.start_m
         self.check_target(start, "start_m")
         self.planner = DrivePlanner(start, lim)
@@ -117,6 +148,7 @@ class DriveProfileNode(Node):
         self.started = False
         self.plans = 0
         self.rejected = 0
+        self.capped = 0
         self.last_reject = ""
         self._reject_ns = -(1 << 62)
         self._enc: tuple[int, float, float] | None = None
@@ -136,12 +168,27 @@ class DriveProfileNode(Node):
             raise ConfigError(field, x, f"car outside the shaft: must be a finite height in [0, {self.travel_m}] m")
         return x
 
-    def _reject(self, exc: ConfigError) -> None:
-        self.rejected += 1
+    def _reject(self, exc: ConfigError | str, code: str = "invalid") -> None:
+        """Count and report (WARN for 5 s) an input that was rejected or changed; say what was done."""
+        if code == ic.CAPPED:
+            self.capped += 1
+        else:
+            self.rejected += 1
+        self.inputs.counts[code] += 1
         self.last_reject = str(exc)
         self._reject_ns = now_ns(self)
-        self.get_logger().warning(f"rejected: {exc}")
+        self.get_logger().warning(f"{'capped' if code == ic.CAPPED else 'rejected'}: {exc}")
         self.status.check_level()
+
+    def _plan_fits(self, plan: Plan, field: str) -> bool:
+        """A plan's duration and end stamp fit builtin_interfaces (int32 seconds); else rejected (counted)."""
+        checks = ((f"{field}: plan duration_s", plan.t_end_s - plan.t0_s), (f"{field}: plan end_s", plan.t_end_s))
+        for name, val in checks:
+            v = ic.check_duration_s(val, name)
+            if not v.accepted:
+                self._reject(v.message + "; input ignored, plan unchanged", v.code)
+                return False
+        return True
 
     def _publish_plan(self, plan: Plan) -> None:
         self.pub_plan.publish(m.plan_msg(m.PlanKnots.of(plan)))
@@ -162,22 +209,39 @@ class DriveProfileNode(Node):
         return self.live or self.ticker.caught_up(t_ns)
 
     def on_command(self, msg: Float64) -> None:
-        try:
-            target = self.check_target(float(msg.data))
-        except ConfigError as exc:
-            self._reject(exc)
+        v = ic.check_target_m(float(msg.data), self.travel_m)
+        if not v.accepted:
+            self._reject(v.message, v.code)
             return
+        self.inputs.add(v)
         if self.live:
             return
-        self._publish_plan(self.planner.go(now_ns(self) / m.NS_PER_S, target))
+        legs, limits = list(self.planner.legs), self.planner.limits
+        plan = self.planner.go(now_ns(self) / m.NS_PER_S, float(v.value))
+        if not self._plan_fits(plan, "/drive/command"):
+            self.planner.legs, self.planner.limits = legs, limits
+            return
+        self._publish_plan(plan)
 
     def on_speed_limit(self, msg: Float64) -> None:
-        v = float(msg.data)
-        if not math.isfinite(v) or v <= 0:
-            self._reject(ConfigError("/drive/speed_limit", v, "must be a finite speed > 0 m/s"))
+        rated = self.planner.base_limits.v_max_m_s
+        v = ic.check_speed_limit(float(msg.data), self.min_speed_limit_m_s, rated)
+        if not v.accepted:
+            self._reject(v.message, v.code)
             return
+        if v.capped:
+            self._reject(v.message, ic.CAPPED)
+        else:
+            self.inputs.add(v)
         if not self.live:
-            self._publish_plan(self.planner.speed_limit(now_ns(self) / m.NS_PER_S, v))
+            legs, limits = list(self.planner.legs), self.planner.limits
+            plan = self.planner.speed_limit(now_ns(self) / m.NS_PER_S, float(v.value))
+            if not self._plan_fits(plan, "/drive/speed_limit"):
+                self.planner.legs, self.planner.limits = legs, limits
+                return
+            self._publish_plan(plan)
+        else:
+            self.planner.limits = replace(self.planner.base_limits, v_max_m_s=float(v.value))
 
     def on_encoder(self, msg: JointState) -> None:
         try:
@@ -198,10 +262,12 @@ class DriveProfileNode(Node):
         values: dict[str, object] = {
             "mode": "live" if self.live else "plan", "plans": self.plans, "rejected": self.rejected,
             "last_reject": self.last_reject or "-", "height_m": pos, "velocity_m_s": vel,
-            "v_limit_m_s": self.planner.limits.v_max_m_s,
+            "v_limit_m_s": self.planner.limits.v_max_m_s, "v_rated_m_s": self.planner.base_limits.v_max_m_s,
+            "v_limit_min_m_s": self.min_speed_limit_m_s, "capped": self.capped,
         }  # fmt: skip
+        values.update(self.inputs.values())
         if now_ns(self) - self._reject_ns < 5 * m.NS_PER_S:
-            return m.WARN, f"rejected: {self.last_reject}", values
+            return m.WARN, self.last_reject, values
         return m.OK, "running", values
 
 

@@ -34,10 +34,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import rclpy
+from rclpy.clock_type import ClockType
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ShutdownException, TimeoutException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.time import Time
+from rclpy.time_source import TimeSource
 from rosgraph_msgs.msg import Clock
 
 from liftsim_ros.errors import LiftsimError
@@ -81,6 +84,10 @@ class Graph:
         ``"*"`` applies to every node (e.g. ``{"*": {"case": path}}``).
     param_files : ROS params files (``<node>: ros__parameters: ...``).
     domain_id : DDS domain of this graph's context (None: ``ROS_DOMAIN_ID``).
+    parameter_services : False: nodes are created without their parameter services
+        (``start_parameter_services=False``; parameters still come from files and overrides).
+    background : False: :meth:`start` does not spin; the caller drives the executor
+        (:meth:`spin_once`, or a :class:`LockstepClock`, which then runs in process).
     """
 
     def __init__(
@@ -91,16 +98,21 @@ class Graph:
         params: Mapping[str, Mapping[str, Any]] | None = None,
         param_files: Iterable[str] = (),
         domain_id: int | None = None,
+        parameter_services: bool = True,
+        background: bool = True,
     ):
         self.names = tuple(nodes)
+        self.parameter_services = parameter_services
+        self.background = background
         self.use_sim_time = use_sim_time
         self.params = dict(params or {})
         self.param_files = [str(p) for p in param_files]
         self.domain_id = domain_id
         self.context = Context()
         self.nodes: dict[str, Node] = {}
-        self.executor: SingleThreadedExecutor | None = None
+        self.executor: ros_env.SupervisedExecutor | None = None
         self._thread: threading.Thread | None = None
+        self.thread_error = ""  # why the background thread ended, if it died
 
     # -- lifecycle -------------------------------------------------------------------
     def start(self) -> Graph:
@@ -109,21 +121,46 @@ class Graph:
         if self.domain_id is not None:
             kw["domain_id"] = self.domain_id
         rclpy.init(**kw)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = ros_env.SupervisedExecutor(context=self.context)
         try:
             for name in self.names:
                 self.add_node(make_node(name, **self.node_kwargs(name)))
         except BaseException:
             self.shutdown()
             raise
-        self._thread = threading.Thread(target=self._spin, name="liftsim-graph", daemon=True)
-        self._thread.start()
+        if self.background:
+            self._thread = threading.Thread(target=self._spin, name="liftsim-graph", daemon=True)
+            self._thread.start()
         return self
+
+    @property
+    def spinning(self) -> bool:
+        """True while the background thread spins the executor."""
+        return self._thread is not None and self._thread.is_alive()
+
+    def spin_once(self, timeout_s: float | None) -> bool:
+        """Run one ready callback in the calling thread (graphs with ``background=False``).
+
+        Waits up to ``timeout_s`` (None: forever) for one; True if a callback ran.
+        """
+        assert self.executor is not None and not self.spinning, "only for a graph started with background=False"
+        try:
+            handler, entity, node = self.executor.wait_for_ready_callbacks(timeout_sec=timeout_s)
+        except (TimeoutException, ShutdownException):
+            return False
+        ros_env.run_handler(handler, node, entity)  # a callback's exception is caught and reported there
+        return True
 
     def node_kwargs(self, name: str) -> dict[str, Any]:
         """Keyword arguments for a node created in this graph (context and parameter overrides)."""
         values = {"use_sim_time": self.use_sim_time, **self.params.get("*", {}), **self.params.get(name, {})}
-        return {"context": self.context, "parameter_overrides": [Parameter(k, value=v) for k, v in values.items()]}
+        kw: dict[str, Any] = {
+            "context": self.context,
+            "parameter_overrides": [Parameter(k, value=v) for k, v in values.items()],
+        }
+        if not self.parameter_services:
+            kw["start_parameter_services"] = False
+        return kw
 
     def add_node(self, node: Node) -> Node:
         """Spin an extra node (created with ``context=graph.context``) with the graph."""
@@ -136,9 +173,44 @@ class Graph:
         assert self.executor is not None
         try:
             self.executor.spin()
-        except Exception:  # context shut down under the executor
+        except BaseException as exc:  # context shut down under the executor, or the executor itself failed
             if self.context.ok():
+                self.thread_error = f"{type(exc).__name__}: {exc}"
                 raise
+        finally:
+            if self.context.ok() and not self.thread_error:
+                self.thread_error = "the executor stopped spinning"
+
+    def problems(self, silent_s: float = 3.0) -> list[str]:
+        """What a watchdog sees wrong now (empty: healthy).
+
+        The background executor thread died; or a liftsim node created by this graph
+        completed no callback for ``silent_s`` (wall seconds; on sim time, seconds of the
+        graph's clock, so a lock-step clock waiting on a forecast is not silence); or, on
+        sim time, no callback at all completed for ``silent_s`` wall seconds (stalled).
+        """
+        out: list[str] = []
+        if self.background and self.executor is not None and self._thread is not None and not self.spinning:
+            out.append(f"executor thread died: {self.thread_error or 'ended'}")
+        recs = {n: ros_env.faults(self.nodes[n]) for n in self.names if n in self.nodes}
+        if not recs:
+            return out
+        now = time.monotonic()
+        if self.use_sim_time:
+            newest = max(r.last_callback_ros_ns for r in recs.values())
+            for name, r in recs.items():
+                age = (newest - r.last_callback_ros_ns) / 1e9 if r.last_callback_ros_ns else 0.0
+                if age > silent_s:
+                    out.append(f"node {name} silent for {age:.1f} s of sim time")
+            stall = now - max(r.last_callback_mono for r in recs.values())
+            if stall > silent_s:
+                out.append(f"graph stalled: no callback completed for {stall:.1f} s")
+        else:
+            for name, r in recs.items():
+                age = now - r.last_callback_mono
+                if age > silent_s:
+                    out.append(f"node {name} silent for {age:.1f} s")
+        return out
 
     def shutdown(self) -> None:
         """Stop spinning, destroy every node, shut the context down (safe to call twice)."""
@@ -173,6 +245,83 @@ class Graph:
         return bool(predicate())
 
 
+class Watchdog:
+    """Watches a :class:`Graph` from a daemon thread: reports problems, gives up on lasting ones.
+
+    Every ``poll_s`` it calls :meth:`Graph.problems`; a new problem is passed to
+    ``report`` (default: print to stderr), a cleared one reported as recovered. A dead
+    executor thread, or a problem lasting ``give_up_s``, cannot be recovered in process:
+    :attr:`fatal` gets the reason and ``on_fatal(reason)`` is called (default: interrupt
+    the main thread, which then exits non-zero with :attr:`fatal`).
+    """
+
+    def __init__(
+        self,
+        graph: Graph,
+        silent_s: float = 3.0,
+        give_up_s: float = 10.0,
+        poll_s: float = 0.25,
+        report: Callable[[str], None] | None = None,
+        on_fatal: Callable[[str], None] | None = None,
+    ):
+        import sys
+
+        self.graph, self.silent_s, self.give_up_s, self.poll_s = graph, silent_s, give_up_s, poll_s
+        self.report = report or (lambda line: print(line, file=sys.stderr, flush=True))
+        self.on_fatal = on_fatal if on_fatal is not None else self._interrupt_main
+        self.fatal = ""
+        self.reported: list[str] = []  # every problem line reported, in order
+        self._since: dict[str, float] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="liftsim-watchdog", daemon=True)
+
+    @staticmethod
+    def _interrupt_main(reason: str) -> None:
+        import _thread
+
+        _thread.interrupt_main()
+
+    def start(self) -> Watchdog:
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+
+    def check(self) -> list[str]:
+        """One watchdog pass (the thread calls it; tests may too): the current problems."""
+        probs = self.graph.problems(self.silent_s)
+        now = time.monotonic()
+        keys = {p.split(" for ")[0]: p for p in probs}
+        for key, line in keys.items():
+            if key not in self._since:
+                self._since[key] = now
+                self.reported.append(line)
+                self.report(f"liftsim watchdog: {line}")
+        for key in [k for k in self._since if k not in keys]:
+            del self._since[key]
+            self.report(f"liftsim watchdog: recovered: {key}")
+        if not self.fatal:
+            dead = [line for key, line in keys.items() if key.startswith("executor thread died")]
+            lasting = [line for key, line in keys.items() if now - self._since[key] >= self.give_up_s]
+            if dead or lasting:
+                why = " (cannot recover)" if dead else f" (for over {self.give_up_s:g} s)"
+                self.fatal = (dead or lasting)[0] + why
+                self.report(f"liftsim watchdog: giving up: {self.fatal}")
+                self.on_fatal(self.fatal)
+        return probs
+
+    def _loop(self) -> None:
+        while not self._stop.wait(self.poll_s):
+            try:
+                self.check()
+            except Exception as exc:  # the graph is being torn down
+                if self.graph.executor is not None:
+                    self.report(f"liftsim watchdog: check failed: {type(exc).__name__}: {exc}")
+
+
 @dataclass
 class LockstepStats:
     steps: int = 0
@@ -187,54 +336,102 @@ class LockstepStats:
 
 
 class LockstepClock:
-    """Drives a graph's sim time: publish /clock t, wait for ``ready_for(t)``, step.
+    """Drives a graph's sim time: set the clock to t, wait for ``ready_for(t)``, step.
 
     ``dt_s`` must divide every node's timer period (10 ms suits the 100, 50, 10 and
     1 Hz timers); nodes must be created before the first step (their timers then
-    run on the clock's grid).
+    run on the clock's grid). ``in_process`` (default: when the graph does not spin
+    in the background) sets the nodes' clocks directly and runs the executor here;
+    otherwise ``/clock`` goes over DDS and readiness is polled (module docstring).
     """
 
     def __init__(
-        self, graph: Graph, dt_s: float = 0.01, t0_s: float = 0.0, max_wait_s: float = 60.0, resend_s: float = 0.05
+        self,
+        graph: Graph,
+        dt_s: float = 0.01,
+        t0_s: float = 0.0,
+        max_wait_s: float = 60.0,
+        resend_s: float = 0.05,
+        in_process: bool | None = None,
     ):
         self.graph = graph
         self.dt_ns = m.s_to_ns(dt_s)
         self.t_ns = m.s_to_ns(t0_s)
         self.max_wait_s = max_wait_s
         self.resend_s = resend_s
-        self.node = Node("liftsim_clock", context=graph.context)
+        self.in_process = (not graph.spinning) if in_process is None else in_process
+        if self.in_process and graph.spinning:
+            raise LiftsimError("LockstepClock(in_process=True) needs a graph started with background=False")
+        self.node = Node("liftsim_clock", context=graph.context, start_parameter_services=False)
         qos = ros_env.topic_qos("/clock")
         self._pub = self.node.create_publisher(Clock, "/clock", qos)
         self.stats = LockstepStats()
+        self._clocks: dict[int, Any] = {}  # id(node) -> its ROS clock, driven directly (in process)
+        self._ready_nodes: list[Any] = []
 
     @property
     def t_s(self) -> float:
         return m.ns_to_s(self.t_ns)
 
+    def _adopt_nodes(self) -> None:
+        """Take over the clocks of graph nodes not seen yet: remove their /clock subscriptions."""
+        nodes = list(self.graph.nodes.values())
+        self._ready_nodes = [n for n in nodes if hasattr(n, "ready_for")]
+        for node in nodes:
+            if id(node) in self._clocks or node is self.node:
+                continue
+            for sub in list(node.subscriptions):
+                owner = getattr(getattr(sub, "callback", None), "__self__", None)
+                if isinstance(owner, TimeSource):  # the time source's own /clock subscription
+                    node.destroy_subscription(sub)
+            self._clocks[id(node)] = node.get_clock()
+
     def _waiting(self) -> list[str]:
-        return [
-            name for name, node in list(self.graph.nodes.items())
-            if hasattr(node, "ready_for") and not node.ready_for(self.t_ns)
-        ]  # fmt: skip
+        if not self.in_process:
+            self._ready_nodes = [n for n in list(self.graph.nodes.values()) if hasattr(n, "ready_for")]
+        return [n.get_name() for n in self._ready_nodes if not n.ready_for(self.t_ns)]
 
     def step(self) -> None:
         """Advance the clock by one step and wait until the graph has caught up."""
         self.t_ns += self.dt_ns
         msg = m.clock_msg(self.t_ns)
+        if self.in_process:
+            self._step_in_process(msg)
+        else:
+            self._step_over_dds(msg)
+        self.stats.steps += 1
+
+    def _timeout(self) -> LockstepTimeout:
+        return LockstepTimeout(f"at t = {self.t_s:.3f} s: {self._waiting()} did not catch up in {self.max_wait_s} s")
+
+    def _step_in_process(self, msg: Clock) -> None:
+        if len(self._clocks) != len(self.graph.nodes):
+            self._adopt_nodes()
+        now = Time(nanoseconds=self.t_ns, clock_type=ClockType.ROS_TIME)
+        for clk in self._clocks.values():
+            clk.set_ros_time_override(now)  # wakes the executor for the timers now due
+        self._pub.publish(msg)
+        g = self.graph
+        deadline = time.monotonic() + self.max_wait_s
+        while self._waiting():
+            if not g.spin_once(timeout_s=self.resend_s) and time.monotonic() > deadline:
+                raise self._timeout()
+        while g.spin_once(timeout_s=0.0):  # whatever else is due now (monitor timers, deliveries)
+            pass
+
+    def _step_over_dds(self, msg: Clock) -> None:
         self._pub.publish(msg)
         wall0 = time.monotonic()
         last_send = wall0
         while self._waiting():
             now = time.monotonic()
             if now - wall0 > self.max_wait_s:
-                late = self._waiting()
-                raise LockstepTimeout(f"at t = {self.t_s:.3f} s: {late} did not catch up in {self.max_wait_s} s")
+                raise self._timeout()
             if now - last_send > self.resend_s:
                 self._pub.publish(msg)
                 self.stats.resends += 1
                 last_send = now
             time.sleep(0.0002)
-        self.stats.steps += 1
 
     def run_until(self, t_end_s: float, progress: Callable[[float], None] | None = None) -> LockstepStats:
         """Step until the clock reads t_end_s; ``progress(t_s)`` about once per simulated second."""
@@ -254,4 +451,4 @@ class LockstepClock:
         self.node.destroy_node()
 
 
-__all__ = ["CORE_NODES", "Graph", "LockstepClock", "LockstepStats", "LockstepTimeout", "make_node"]
+__all__ = ["CORE_NODES", "Graph", "LockstepClock", "LockstepStats", "LockstepTimeout", "Watchdog", "make_node"]

@@ -7,12 +7,22 @@
 - clock helpers read a node's ROS clock (wall or sim) as integer nanoseconds.
 - :class:`StatusReporter` publishes one node's ``/diagnostics`` status at 1 Hz and
   immediately on a level change.
+- supervision: :class:`SupervisedExecutor` (used by :func:`spin_node` and the graph)
+  runs every timer and subscription callback through :func:`run_handler`, the node
+  boundary: an exception is caught, counted per node (:func:`faults`), logged and
+  reported as ERROR with the exception on ``/diagnostics`` (in the node's own status
+  when it has a :class:`StatusReporter`, and as ``liftsim/<node>/callbacks``), and the
+  executor keeps serving every node. Every completed callback is a heartbeat
+  (:attr:`CallbackFaults.last_callback_mono`) for the graph's watchdog.
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import time
+import traceback
+from collections import Counter
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -25,6 +35,12 @@ ensure_ament_prefix()
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.exceptions import ParameterUninitializedException  # noqa: E402
+from rclpy.executors import (  # noqa: E402
+    ConditionReachedException,
+    ShutdownException,
+    SingleThreadedExecutor,
+    TimeoutException,
+)
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
@@ -132,10 +148,144 @@ def declare(node: Node, values: Mapping[str, object]) -> dict[str, Any]:
 # -- diagnostics -----------------------------------------------------------------
 
 
+#: how long (s, monotonic) a caught callback exception keeps the node's status at ERROR
+FAULT_HOLD_S = 5.0
+
+
+class CallbackFaults:
+    """One node's supervision record: exceptions caught at its callback boundary, heartbeats."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.by_where: Counter[str] = Counter()
+        self.last = ""
+        self.last_traceback = ""
+        self.last_mono = -1e18
+        self.callbacks = 0
+        self.last_callback_mono = time.monotonic()
+        self.last_callback_ros_ns = 0
+
+    def recent(self, hold_s: float = FAULT_HOLD_S) -> bool:
+        return time.monotonic() - self.last_mono < hold_s
+
+    def values(self) -> dict[str, object]:
+        out: dict[str, object] = {"callback_exceptions": self.count}
+        if self.count:
+            out["last_callback_exception"] = self.last
+        return out
+
+
+def faults(node: Node) -> CallbackFaults:
+    """The node's :class:`CallbackFaults` (created on first use)."""
+    rec = getattr(node, "_liftsim_faults", None)
+    if rec is None:
+        rec = CallbackFaults()
+        node._liftsim_faults = rec  # type: ignore[attr-defined]
+    return rec
+
+
+def _where(entity: object) -> str:
+    topic = getattr(entity, "topic_name", None)
+    if topic:
+        return f"subscription {topic}"
+    cb = getattr(entity, "callback", None)
+    name = getattr(cb, "__qualname__", None) or type(entity).__name__
+    return f"{type(entity).__name__.lower()} {name}"
+
+
+def record_fault(node: Node, exc: BaseException, where: str) -> None:
+    """Count an exception caught at ``node``'s callback boundary and report it on /diagnostics."""
+    rec = faults(node)
+    rec.count += 1
+    rec.by_where[where] += 1
+    rec.last = f"{where}: {type(exc).__name__}: {exc}"[:500]
+    rec.last_traceback = "".join(traceback.format_exception(exc))[-4000:]
+    rec.last_mono = time.monotonic()
+    try:
+        node.get_logger().error(f"callback exception caught (node keeps serving): {rec.last}")
+        _FaultReporter.of(node).publish()
+        reporter = getattr(node, "_liftsim_status", None)
+        if isinstance(reporter, StatusReporter):
+            reporter.publish()
+    except Exception:
+        pass
+
+
+def run_handler(handler: Any, node: Node | None, entity: object) -> BaseException | None:
+    """Run one executor handler (rclpy Task) at the node boundary; returns the exception it raised, caught."""
+    handler()
+    exc = handler.exception()
+    if node is not None:
+        rec = faults(node)
+        rec.callbacks += 1
+        rec.last_callback_mono = time.monotonic()
+        try:
+            rec.last_callback_ros_ns = now_ns(node)
+        except Exception:
+            pass
+    if exc is None:
+        return None
+    if node is None:
+        raise exc
+    record_fault(node, exc, _where(entity))
+    return exc
+
+
+class SupervisedExecutor(SingleThreadedExecutor):
+    """A single-threaded executor that never lets a callback exception end the spin.
+
+    Each handler goes through :func:`run_handler`: the exception is counted on the node it
+    belongs to and reported as ERROR on /diagnostics; every other node keeps being served.
+    """
+
+    def _spin_once_impl(
+        self,
+        timeout_sec: Any = None,
+        wait_condition: Callable[[], bool] = lambda: False,
+    ) -> None:
+        try:
+            handler, entity, node = self.wait_for_ready_callbacks(timeout_sec, None, wait_condition)
+        except (ShutdownException, TimeoutException, ConditionReachedException):
+            return
+        run_handler(handler, node, entity)
+
+
+class _FaultReporter:
+    """``liftsim/<node>/callbacks`` on /diagnostics: ERROR with the exception for FAULT_HOLD_S after
+    a caught callback exception (published at once and at 1 Hz), then OK with the count."""
+
+    def __init__(self, node: Node):
+        self.node = node
+        self.name = f"liftsim/{node.get_name()}/callbacks"
+        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", topic_qos("/diagnostics"))
+        self._timer = node.create_timer(1.0, self.publish)
+
+    @classmethod
+    def of(cls, node: Node) -> _FaultReporter:
+        rep = getattr(node, "_liftsim_fault_reporter", None)
+        if rep is None:
+            rep = cls(node)
+            node._liftsim_fault_reporter = rep  # type: ignore[attr-defined]
+        return rep
+
+    def publish(self) -> None:
+        rec = faults(self.node)
+        values = {**rec.values(), **{f"where {k}": n for k, n in rec.by_where.items()}}
+        if rec.recent():
+            level, msg = m.ERROR, f"callback exception caught, node keeps serving: {rec.last}"
+        else:
+            level, msg = m.OK, f"serving; {rec.count} callback exception(s) caught so far"
+        st = m.diagnostic_status(self.name, level, msg, values)
+        self._pub.publish(m.diagnostics_msg(now_ns(self.node), [st]))
+
+
 class StatusReporter:
     """Publishes a node's status on /diagnostics at ``rate_hz`` and at once on a level change.
 
-    ``status()`` is called to get (level 0..3, message, key-values).
+    ``status()`` is called to get (level 0..3, message, key-values). While a callback
+    exception of the node was caught in the last FAULT_HOLD_S (or when ``status()`` itself
+    raises) the published level is at least ERROR and the message names the exception;
+    ``callback_exceptions`` is always among the key-values.
     """
 
     def __init__(
@@ -151,32 +301,56 @@ class StatusReporter:
         self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", topic_qos("/diagnostics"))
         self._last_level: int | None = None
         self.published = 0
+        self.last_publish_mono = time.monotonic()
+        node._liftsim_status = self  # type: ignore[attr-defined]
         node.create_timer(1.0 / rate_hz, self.publish)
 
+    def current(self) -> tuple[int, str, dict[str, object]]:
+        """The status as published: the node's own, raised to ERROR by a recent caught exception."""
+        rec = faults(self.node)
+        try:
+            level, message, values = self._status()
+            values = dict(values)
+        except Exception as exc:  # the status function itself failed: that is the status
+            level, message, values = m.ERROR, f"status unavailable: {type(exc).__name__}: {exc}", {}
+        values.update(rec.values())
+        if rec.recent() and level in (m.OK, m.WARN, m.STALE):
+            level, message = m.ERROR, f"callback exception caught, node keeps serving: {rec.last}; was: {message}"
+        elif rec.recent():
+            message = f"{message}; callback exception caught: {rec.last}"
+        return level, message, values
+
     def publish(self) -> None:
-        level, message, values = self._status()
+        level, message, values = self.current()
         st = m.diagnostic_status(self.name, level, message, values)
         self._pub.publish(m.diagnostics_msg(now_ns(self.node), [st]))
         self._last_level = level
         self.published += 1
+        self.last_publish_mono = time.monotonic()
 
     def check_level(self) -> None:
         """Publish now if the level changed since the last report (call after state changes)."""
-        level = self._status()[0]
+        level = self.current()[0]
         if level != self._last_level:
             self.publish()
 
 
 __all__ = [
+    "FAULT_HOLD_S",
+    "CallbackFaults",
     "StatusReporter",
+    "SupervisedExecutor",
     "Ticker",
     "clock_started",
     "declare",
     "ensure_ament_prefix",
+    "faults",
     "load_case_parameter",
     "msg_type",
     "now_ns",
     "qos",
+    "record_fault",
+    "run_handler",
     "topic_qos",
     "uses_sim_time",
 ]
@@ -200,7 +374,9 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None, name: str) ->
             except ConfigError as exc:
                 raise SystemExit(f"{name}: configuration error: {exc}") from None
             try:
-                rclpy.spin(node)
+                executor = SupervisedExecutor()
+                executor.add_node(node)
+                executor.spin()
             finally:
                 node.destroy_node()
     except (KeyboardInterrupt, ExternalShutdownException):

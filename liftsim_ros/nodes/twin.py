@@ -10,14 +10,24 @@ input_delay_s (0.02: the core runs this far behind the clock so each step has th
 samples around it; one sway-sample period), sway_timeout_s (1.0: older sway input is
 reported stale and held), moving_model (true: guides-off model of a travelling car),
 marker_magnify (10), forecast (true), start_ramp_s (< 0: 0 on sim time, 5 s on wall time:
-the sway is faded in so a twin started on a swaying building sees no step).
+the sway is faded in so a twin started on a swaying building sees no step); health bounds
+lag_warn_s (0.1) and lag_error_s (1.0); input bounds max_sway_m (5), max_sway_velocity_m_s (10),
+max_sway_acc_m_s2 (50) (a /building/sway/state outside them is dropped and counted);
+restart (true: re-initialise after a solver failure), restart_after_s (1.0).
 
 The core starts at the first sway sample (or after sway_timeout_s without one).
 
 Each tick (timer at rate_hz) advances the core to min(now − input_delay_s, newest sway
 sample) and publishes the snapshot stamped with the core's time (the instant the state
-describes, on the node's clock). A SimulationError (or any non-finite output) puts the
-node in ERROR: nothing more is published except /diagnostics. On every new
+describes, on the node's clock); a stamp is never published twice (a tick whose core
+did not advance is skipped and counted, ``skipped_stamps``). A SimulationError (or any
+non-finite output) puts the node in ERROR and stops its outputs; with ``restart`` the core
+is re-initialised restart_after_s later, once the sway input is fresh, from the last good
+state (finite, bounded, ≥ 1 s old) or, if that failed again within 5 s, from rest (the
+status says which) and after 2 s without failure the node is OK again (policy:
+:class:`liftsim_ros.monitors.twin_health.Recovery`). Health
+(:class:`~liftsim_ros.monitors.twin_health.OutputHealth`): WARN when the output rate over
+5 s is below 95 % of rate_hz or the lag exceeds lag_warn_s, ERROR past lag_error_s. On every new
 /drive/plan the state is copied and a forecast (:func:`run_forecast`) runs in a spawned
 worker process (a thread would starve the timer of the GIL) under the latest valid
 /building/sway/estimate (else the case's harmonic sway), phased to the live sway; the
@@ -41,6 +51,8 @@ from visualization_msgs.msg import MarkerArray
 
 from liftsim_ros.errors import NonFiniteStateError, SimulationError
 from liftsim_ros.io import messages as m
+from liftsim_ros.monitors import input_checks as ic
+from liftsim_ros.monitors.twin_health import HealthBounds, OutputHealth, Recovery, worst_level
 from liftsim_ros.nodes.ros_env import (
     StatusReporter,
     Ticker,
@@ -178,6 +190,8 @@ class TwinNode(Node):
             "sway_timeout_s": 1.0, "moving_model": True, "marker_magnify": 10.0, "forecast": True,
             "estimate_wait_s": 3.0,
             "start_ramp_s": -1.0, "method": "midpoint", "forecast_method": "modal",
+            "lag_warn_s": 0.1, "lag_error_s": 1.0, "max_sway_m": 5.0, "max_sway_velocity_m_s": 10.0,
+            "max_sway_acc_m_s2": 50.0, "restart": True, "restart_after_s": 1.0,
         })  # fmt: skip
         self.p = p
         self.period_ns = round(m.NS_PER_S / float(p["rate_hz"]))
@@ -198,6 +212,10 @@ class TwinNode(Node):
         self.estimate: m.SwayEstimateValues | None = None
         self.ticks = self.missed = self.plans = self.forecasts = self.dropped_inputs = 0
         self.lag_s = self.lag_max_s = self.compute_max_s = self.compute_sum_s = 0.0
+        self.health = OutputHealth(HealthBounds(float(p["rate_hz"]), lag_warn_s=float(p["lag_warn_s"]),
+                                                lag_error_s=float(p["lag_error_s"])))  # fmt: skip
+        self.recovery = Recovery(retry_every_s=float(p["restart_after_s"]))
+        self.dropped: dict[str, int] = {}
         self._prev_tick_ns: int | None = None
         self._forecast_busy = False
         self._executor: ProcessPoolExecutor | None = None
@@ -246,11 +264,29 @@ class TwinNode(Node):
         except ValueError:
             self.dropped_inputs += 1
             return
-        if not np.all(np.isfinite(s)):
+        reason = self._sway_reject(s) or self._stamp_reject(msg.header.stamp, t_ns)
+        if reason:
             self.dropped_inputs += 1
+            self.dropped[reason] = self.dropped.get(reason, 0) + 1
             return
         self.sway.push(self.core_s(t_ns), s)
         self._advance(now_ns(self))
+
+    def _stamp_reject(self, stamp: object, t_ns: int) -> str:
+        """"" for a usable stamp; else the reason: invalid fields, or ahead of the clock (never adopted)."""
+        v = ic.check_stamp(stamp, "/building/sway/state header.stamp")
+        if v.accepted:
+            v = ic.check_not_future(t_ns, now_ns(self), round(0.25 * m.NS_PER_S))
+        return "" if v.accepted else f"sway_{v.code}"
+
+    def _sway_reject(self, s: np.ndarray) -> str:
+        """"" for a usable sway state (2, 3) [S, dS, ddS]; else the reason code it is dropped for."""
+        if not np.all(np.isfinite(s)):
+            return "sway_non_finite"
+        for k, name in enumerate(("max_sway_m", "max_sway_velocity_m_s", "max_sway_acc_m_s2")):
+            if np.max(np.abs(s[:, k])) > float(self.p[name]):
+                return f"sway_above_{name}"
+        return ""
 
     def on_estimate(self, msg: JointState) -> None:
         est = m.sway_estimate_from_msg(msg)
@@ -375,11 +411,12 @@ class TwinNode(Node):
         return target
 
     def _advance(self, t_ns: int) -> bool:
+        """Advance the core towards the target; True if it moved (a new state to publish)."""
         if self.core is None or self.error:
             return False
         target = self._target_s(t_ns)
         if target <= self.core.t_s:
-            return True
+            return False
         try:
             self.core.advance_to(target)
         except SimulationError as exc:
@@ -389,7 +426,30 @@ class TwinNode(Node):
 
     def _fail(self, exc: Exception) -> None:
         self.error = f"{type(exc).__name__}: {exc}"
+        self.recovery.failed(self.core_s(now_ns(self)), self.error)
         self.get_logger().error(self.error)
+        self.status.check_level()
+
+    def _maybe_restart(self, t_ns: int) -> None:
+        """After a failure: re-initialise the core (last good state, else rest) once the sway input is fresh."""
+        now_s = self.core_s(t_ns)
+        if not (bool(self.p["restart"]) and self.recovery.may_retry(now_s)):
+            return
+        if now_s - self.sway.newest_s > float(self.p["sway_timeout_s"]) + self.delay_s:
+            return  # inputs not good yet: stay in ERROR
+        source, good = self.recovery.restart_from(now_s)
+        old = self.core
+        self.core = None
+        q0, v0 = (good[1], good[2]) if good is not None else (None, None)
+        self._start_core(t_ns, q0, v0, ramp_s=0.0 if good is not None else None)
+        assert self.core is not None
+        if old is not None:
+            self.core.envelope_m = np.maximum(self.core.envelope_m, old.envelope_m)
+        self.error = ""
+        self.recovery.restarted(now_s, source)
+        self.health.restart(t_ns)
+        when = f" (t = {good[0]:.2f} s)" if good is not None else ""
+        self.get_logger().warning(f"re-initialised from {source}{when} after: {self.recovery.last_error}")
         self.status.check_level()
 
     def on_tick(self) -> None:
@@ -397,27 +457,41 @@ class TwinNode(Node):
         if t_ns <= 0:
             return
         wall0 = time.perf_counter()
+        if self.error:
+            self._maybe_restart(t_ns)
         if self.core is None and not self._start_core(t_ns):
             self._account(t_ns, time.perf_counter() - wall0)
             return
         self._maybe_forecast()
-        if self._advance(t_ns) and self.core is not None:
-            try:
-                self._publish(self.core.snapshot())
-            except SimulationError as exc:
-                self._fail(exc)
+        self._advance(t_ns)
+        core = self.core
+        if core is not None and not self.error:
+            stamp = self.epoch_ns + m.s_to_ns(core.t_s)
+            if self.health.admit(stamp):  # never the same stamp twice: a core that did not move is skipped
+                try:
+                    self._publish(core.snapshot())
+                    self.health.sent(stamp, t_ns)
+                    self.recovery.keep(core.t_s, core.stepper.q, core.stepper.v)
+                except SimulationError as exc:
+                    self._fail(exc)
         self._publish_forecast()
         self._account(t_ns, time.perf_counter() - wall0)
 
-    def _start_core(self, t_ns: int) -> bool:
-        """Start integrating once sway input is there (or sway_timeout_s passed without any)."""
+    def _start_core(
+        self, t_ns: int, q0: np.ndarray | None = None, v0: np.ndarray | None = None, ramp_s: float | None = None
+    ) -> bool:
+        """Start integrating once sway input is there (or sway_timeout_s passed without any);
+        q0, v0: a restart's state (None: rest); ramp_s: the sway fade-in (None: start_ramp_s)."""
         if self._first_tick_ns is None:
             self._first_tick_ns = t_ns
         waited_s = (t_ns - self._first_tick_ns) / m.NS_PER_S
         if self.sway.newest_s == -np.inf and waited_s < float(self.p["sway_timeout_s"]):
             return False
         t0 = max(self.core_s(t_ns) - self.delay_s, 0.0)
-        sway = RampedSway(self.sway, t0, self.start_ramp_s) if self.start_ramp_s > 0 else self.sway
+        if self.core is None and self.health.last_stamp_ns is not None:  # a restart: never behind a published stamp
+            t0 = max(t0, (self.health.last_stamp_ns - self.epoch_ns) / m.NS_PER_S)
+        ramp = self.start_ramp_s if ramp_s is None else ramp_s
+        sway = RampedSway(self.sway, t0, ramp) if ramp > 0 else self.sway
         self.core = TwinCore(
             self.case,
             sway,
@@ -427,8 +501,11 @@ class TwinNode(Node):
             int(self.p["n_points"]),
             moving=bool(self.p["moving_model"]),
             method=str(self.p["method"]),
+            q0=q0,
+            v0=v0,
         )
         self._core_t0_s = t0
+        self.health.restart(t_ns)
         return True
 
     def _publish(self, s: TwinSnapshot) -> None:
@@ -467,7 +544,9 @@ class TwinNode(Node):
     def _account(self, t_ns: int, compute_s: float) -> None:
         period_s = self.period_ns / m.NS_PER_S
         if self.core is not None:
-            self.lag_s = max(0.0, self.core_s(t_ns) - self.delay_s - self.core.t_s)
+            # lag: how far the core is behind what its inputs allow (the clock − input_delay_s, or the
+            # newest sway sample while one is due); waiting for a late sample is input age, not lag
+            self.lag_s = max(0.0, self._target_s(t_ns) - self.core.t_s)
             self.lag_max_s = max(self.lag_max_s, self.lag_s)
         self.compute_max_s = max(self.compute_max_s, compute_s)
         self.compute_sum_s += compute_s
@@ -507,13 +586,28 @@ class TwinNode(Node):
         if self.last_forecast is not None:
             values["forecast_wall_s"] = self.last_forecast[1].wall_s
             values["forecast_sway"] = self.last_forecast[2]
+        values.update({f"dropped_{k}": n for k, n in sorted(self.dropped.items())})
+        values.update(self.recovery.values())
         if self.error:
-            return m.ERROR, f"integration stopped, no state published: {self.error}", values
+            retry = " (re-initialising when the sway input is fresh)" if bool(self.p["restart"]) else ""
+            return m.ERROR, f"integration stopped, no state published: {self.error}{retry}", values
         if self.core is None:
             return m.STALE, "waiting for the clock", values
+        # the status is the worst of its parts (integrator, input, output health)
+        parts: list[tuple[int, str]] = []
+        if self.recovery.recovering(t_now):
+            parts.append((m.WARN, f"recovering: re-initialised from {self.recovery.restarted_from} "
+                                  f"after {self.recovery.last_error}"))  # fmt: skip
         if sway_age > float(self.p["sway_timeout_s"]) + self.delay_s:
-            return m.WARN, "sway input stale: holding the last sample", values
-        return m.OK, "running", values
+            parts.append((m.WARN, "sway input stale: holding the last sample"))
+        level, why, hv = self.health.grade(now_ns(self), self.lag_s)
+        values.update(hv)
+        if level != m.OK:
+            parts.append((level, why))
+        if not parts:
+            return m.OK, "running", values
+        worst = worst_level(lv for lv, _ in parts)
+        return worst, "; ".join(w for lv, w in parts if lv == worst), values
 
 
 def make_node(**kwargs: object) -> TwinNode:
