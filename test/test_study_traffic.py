@@ -73,3 +73,12 @@ def test_capacity_and_patience():
     assert c.serve_stop(0, 10.0).boarded == [p1]
     assert c.abandon(64.9) == []
     assert c.abandon(65.0) == [p2] and p2.t_abandon_s == 65.0
+
+
+def test_an_empty_car_takes_the_waiting_passengers_direction():
+    c = CollectiveControl(6, TrafficSpec().validated(6))
+    up, down = Passenger(0, 0.0, 4, 5), Passenger(1, 0.0, 2, 0)
+    c.arrive(up)
+    c.arrive(down)
+    c.direction = 1  # heading up with a call above, stopped for the down call at floor 2
+    assert c.serve_stop(2, 1.0).boarded == [down] and c.direction == -1

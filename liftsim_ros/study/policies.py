@@ -192,20 +192,25 @@ def _nearest(floors: Sequence[float], pos_m: float) -> float:
 
 
 class _AvoidFloors:
-    """Floors to avoid for a sway frequency, from the resonance map (cached per 0.005 Hz)."""
+    """Floors to avoid for a sway frequency, from the resonance map; recomputed, as the
+    ``sway_operation`` node does, only when the frequency moves by more than ``tolerance``."""
 
-    def __init__(self, case: LiftCase, band_m: float, n_heights: int = 60):
-        self.case, self.band_m, self.n_heights = case, band_m, n_heights
-        self._cache: dict[tuple[float, float], list[float]] = {}
+    def __init__(self, case: LiftCase, band_m: float, n_heights: int = 60, tolerance: float = 0.02):
+        self.case, self.band_m, self.n_heights, self.tolerance = case, band_m, n_heights, tolerance
+        self._key: tuple[float, float] | None = None
+        self._floors: list[float] = []
+        self.maps = 0
 
     def __call__(self, freq_hz: tuple[float, float]) -> list[float]:
         from liftsim_ros.physics.modes import floors_to_avoid, resonance_map
 
-        key = (round(freq_hz[0] / 0.005) * 0.005, round(freq_hz[1] / 0.005) * 0.005)
-        if key not in self._cache:
-            rmap = resonance_map(self.case, n_heights=self.n_heights, sway_hz=(max(key[0], 1e-3), max(key[1], 1e-3)))
-            self._cache[key] = floors_to_avoid(rmap, tuple(self.case.installation.floors_m), self.band_m)
-        return self._cache[key]
+        old = self._key
+        if old is None or any(abs(a - b) > self.tolerance * b for a, b in zip(freq_hz, old, strict=True)):
+            key = (max(float(freq_hz[0]), 1e-3), max(float(freq_hz[1]), 1e-3))
+            rmap = resonance_map(self.case, n_heights=self.n_heights, sway_hz=key)
+            self._key, self._floors = key, floors_to_avoid(rmap, tuple(self.case.installation.floors_m), self.band_m)
+            self.maps += 1
+        return self._floors
 
 
 class SwayOperationPolicy(Policy):

@@ -18,7 +18,8 @@ waiting passengers' (floor, direction); car calls the destinations on board. Mov
 direction, the car stops at the nearest floor ahead with a car call or a hall call in its
 direction; with none, at the farthest call ahead in the other direction; with nothing
 ahead it reverses; with no calls it stays. At a stop passengers for the floor alight, then
-those waiting to travel in the car's (new) direction board up to ``capacity``. Door and
+those waiting to travel in the car's (new) direction board up to ``capacity`` (an empty car
+takes the direction of the first passenger waiting there). Door and
 dwell times: ``door_open_s`` + ``dwell_s`` + ``transfer_s`` per passenger + ``door_close_s``.
 A waiting passenger abandons the call after ``patience_s`` (takes the stairs): that trip is
 lost. The control is pure logic; the case (:mod:`.case`) moves the car with the drive
@@ -258,6 +259,8 @@ class CollectiveControl:
             elif not self.onboard and not self.waiting[floor]:
                 self.direction = 0
         q = self.waiting[floor]
+        if not self.onboard and q and not any(p.direction == self.direction for p in q):
+            self.direction = q[0].direction  # an empty car answers the call it stopped for
         board = [p for p in q if p.direction == self.direction][: max(0, self.spec.capacity - len(self.onboard))]
         for p in board:
             p.t_board_s = t_s
