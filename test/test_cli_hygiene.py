@@ -286,3 +286,15 @@ def test_bag_warnings_are_one_line(capsys: pytest.CaptureFixture[str], monkeypat
         warnings.simplefilter("always")
         warnings.warn("x.mcap: chunk at byte offset 12 is damaged", BagRecoveryWarning, stacklevel=1)
     assert capsys.readouterr().err == "liftsim report: warning: x.mcap: chunk at byte offset 12 is damaged\n"
+
+
+def test_case_text_with_a_relative_vertical_config_resolves_against_its_source() -> None:
+    """A bag's stored case text (TF frames of simulate's bag) keeps the case file's relative paths."""
+    from liftsim_ros.batch.bagio import frames_of_case_yaml
+
+    case = Path(__file__).resolve().parents[1] / "config" / "midrise_2to1.yaml"
+    text = case.read_text(encoding="utf-8")
+    assert "vertical_config: vertical_2to1.yaml" in text
+    assert frames_of_case_yaml(text, str(case)) is not None
+    with pytest.raises(ConfigError, match="vertical_2to1.yaml"):  # without its source it cannot be found
+        frames_of_case_yaml(text)

@@ -86,7 +86,7 @@ class ContractBag:
         self._seq: dict[str, int] = {}
         self.counts: dict[str, int] = {}
         if frames is None and custom_data and custom_data.get(KEY_CASE_YAML):
-            frames = frames_of_case_yaml(custom_data[KEY_CASE_YAML])
+            frames = frames_of_case_yaml(custom_data[KEY_CASE_YAML], custom_data.get(KEY_CASE_SOURCE) or None)
         self._tf = tf.TfTracker(frames) if frames is not None else None
 
     def _write_tf(self, items: list[tuple[str, bytes]], t_ns: int) -> None:
@@ -153,13 +153,17 @@ class ContractBag:
         self.finish()
 
 
-def frames_of_case_yaml(text: str) -> tf.FrameGeometry | None:
-    """The TF frame geometry of a lift case given as YAML text (None: not a lift case)."""
+def frames_of_case_yaml(text: str, source: str | None = None) -> tf.FrameGeometry | None:
+    """The TF frame geometry of a lift case given as YAML text (None: not a lift case).
+
+    ``source``: the case file the text came from, so its relative paths (``vertical_config``)
+    resolve against that file's directory as when it was loaded.
+    """
     import yaml
 
     from liftsim_ros.physics.config import LiftCase, parse_case
 
-    case = parse_case(yaml.safe_load(text))
+    case = parse_case(yaml.safe_load(text), source)
     return tf.FrameGeometry.of(case) if isinstance(case, LiftCase) else None
 
 
