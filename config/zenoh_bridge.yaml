@@ -20,11 +20,13 @@ zenoh_bridge:
       - /twin/rope/frequencies
       - /twin/car/imu
       - /twin/forecast
-      - /twin/risk
+      - /twin/risk/resonance
+      - /twin/risk/impact
       - /diagnostics
       - /building/sway/displacement
       - /drive/state
-    egress_json_topics: ["/twin/risk", "/twin/forecast"]   # also as JSON on <key>/json (dashboards)
+      - /drive/plan              # transient-local topics (plan, forecast) are cached for late joiners
+    egress_json_topics: ["/twin/risk/impact", "/twin/forecast"]   # also as JSON on json/<key> (dashboards)
     json_rate_hz: 1.0            # at most this many JSON copies per topic and second
     egress_allow: ["{ns}/**"]    # a key must match one of these to go out
     egress_rates: [""]           # "key_expr=rate_hz[=burst]", e.g. "{ns}/twin/car/imu=20=5"

@@ -95,6 +95,12 @@ class FoxgloveView:
     def topics(self) -> list[str]:
         return list(self._channels)
 
+    @property
+    def latched_topics(self) -> list[str]:
+        """Topics whose last message is kept and resent to each new subscriber."""
+        with self._lock:
+            return list(self._latched)
+
     def _resend(self, topic: str) -> None:
         with self._lock:
             last = self._latched.get(topic)
@@ -150,6 +156,12 @@ def _named_path(topic: str, name: str, n_modes: int, field: str = "position") ->
         "timestampMethod": "headerStamp",
         "label": name,
     }
+
+
+def _risk_topic() -> str:
+    """The impact monitor's risk topic of the contract (``/twin/risk/impact`` or ``/twin/risk``)."""
+    names = [t.name for t in contract.TOPICS]
+    return next((n for n in ("/twin/risk/impact", "/twin/risk") if n in names), names[0])
 
 
 def _plot(title: str, paths: Iterable[dict[str, Any]], **extra: Any) -> dict[str, Any]:
@@ -238,7 +250,7 @@ def build_layout(case: Any) -> dict[str, Any]:
             "sortByLevel": True,
         },
         "RawMessages!risk": {
-            "topicPath": "/twin/risk",
+            "topicPath": _risk_topic(),
             "diffEnabled": False,
             "diffMethod": "custom",
             "diffTopicPath": "",

@@ -181,7 +181,7 @@ def test_egress_cdr_round_trip_is_byte_identical(pair: Pair) -> None:
 
 def test_egress_json_for_dashboards(pair: Pair) -> None:
     got: Collected[tuple[str, Any]] = Collected()
-    pair.raw.declare_subscriber(f"{NS}/**/json", lambda s: got.add((str(s.key_expr), json.loads(s.payload.to_bytes()))))
+    pair.raw.declare_subscriber(f"json/{NS}/**", lambda s: got.add((str(s.key_expr), json.loads(s.payload.to_bytes()))))
     value = {"stamp_ns": 5, "frame_id": "hoistway", "vector": {"x": 0.5, "y": 0, "z": -1.25}}
     assert wait_until(
         lambda: len(got) > 0,
@@ -189,7 +189,7 @@ def test_egress_json_for_dashboards(pair: Pair) -> None:
         action=lambda: pair.bridge.egress.publish_json("/building/sway/displacement", value),
     )
     key, decoded = got.snapshot()[0]
-    assert key == f"{NS}/building/sway/displacement/json"
+    assert key == f"json/{NS}/building/sway/displacement"
     assert decoded == value
     assert not pair.bridge.egress.publish_json("/building/sway/displacement", {"x": float("nan")})
     assert not pair.bridge.egress.publish_json("/building/sway/displacement", {"x": object()})

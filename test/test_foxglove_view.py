@@ -110,7 +110,8 @@ def test_node_serves_contract_topics_and_a_client_decodes_them() -> None:
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline and any(p.get_subscription_count() < 1 for p in pubs.values()):
             time.sleep(0.05)
-        time.sleep(0.3)  # the transient-local plan reaches the view
+        while time.monotonic() < deadline + 10 and "/drive/plan" not in view.view.latched_topics:
+            time.sleep(0.05)  # the transient-local plan reaches the view before the client connects
         channels, got = asyncio.run(
             _client(view.view.port, ["/twin/rope/envelope", "/drive/plan", "/tf", "/tf_static"], publish, want=4)
         )

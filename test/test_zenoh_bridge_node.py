@@ -4,9 +4,11 @@ Every Zenoh session listens on or connects to a loopback port chosen here; scout
 Waits are bounded polls (a publish repeated until it is seen); nothing asserts on timing.
 
 - egress: a ROS message on /twin/car/imu reaches a plain zenoh subscriber byte for byte
-  under ``<ns>/twin/car/imu`` (and as JSON under ``.../json``);
-- ingress: gateway JSON samples of a 0.3 Hz sway (50 Hz sample stamps, sent faster than
-  real time) drive building_sway (source: live); its displacement equals the integrator
+  under ``<ns>/twin/car/imu`` (and as JSON under ``json/<ns>/...``);
+- zenoh-bridge-ros2dds interop: a plain session joining late finds the bridge's liveliness
+  tokens and gets the latched /twin/forecast and /drive/plan with ``get()``;
+- ingress: gateway JSON samples of a 0.3 Hz sway (50 Hz sample stamps, sent up to 0.5 s
+  before their stamps) drive building_sway (source: live); its displacement equals the integrator
   run offline on the same samples; malformed, NaN and oversized samples are counted on
   /diagnostics and the bridge keeps going;
 - fleet: two twins (own ROS domains, params from config/fleet/) as clients of a router
@@ -24,6 +26,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 import zenoh
@@ -35,6 +38,7 @@ from ros_fixtures import Probe, domain_id
 from liftsim_ros.bridge.accel import ImuSample, accel_to_json
 from liftsim_ros.bridge.loopback import free_tcp_port, tcp_endpoint, wait_until
 from liftsim_ros.errors import ConfigError
+from liftsim_ros.io import cdr
 from liftsim_ros.io import messages as m
 from liftsim_ros.monitors.sway_estimate import AccelToDisplacement
 from liftsim_ros.nodes import ros_env
@@ -137,18 +141,74 @@ def test_egress_cdr_byte_identical_under_namespace(peer_graph: tuple[Graph, Prob
     talker = g.add_node(Talker(g.context, "/twin/car/imu", msg))
     assert isinstance(talker, Talker)
     key = f"{NS}/twin/car/imu"
-    assert wait_until(lambda: bool(seen.get(key)) and bool(seen.get(key + "/json")), WAIT_S, 0.05, talker.send)
+    jkey = f"json/{key}"
+    assert wait_until(lambda: bool(seen.get(key)) and bool(seen.get(jkey)), WAIT_S, 0.05, talker.send)
     sent = serialize_message(msg)
     assert all(p == sent for p in seen.get(key))  # byte for byte
     with seen.lock:
         assert all(e.startswith("application/cdr") for k, _, e in seen.items if k == key)
-    as_json = json.loads(seen.get(key + "/json")[0])
+    as_json = json.loads(seen.get(jkey)[0])
     assert as_json["header"]["frame_id"] == "car" and as_json["header"]["stamp"]["nanosec"] == 123_456_789
     assert as_json["linear_acceleration"] == {"x": 0.031, "y": -0.012, "z": 0.25 + m.GRAVITY_M_S2}
     assert as_json["orientation_covariance"][0] == -1.0
     # the bridge's own /diagnostics goes out too; every key lies under the namespace
     assert wait_until(lambda: f"{NS}/diagnostics" in seen.keys(), WAIT_S)
-    assert all(k.startswith(NS + "/") for k in seen.keys())
+    assert all(k.startswith((NS + "/", f"json/{NS}/")) for k in seen.keys())
+
+
+# -- zenoh-bridge-ros2dds interop --------------------------------------------------------------
+def test_late_joiner_discovers_tokens_and_gets_latched_topics(peer_graph: tuple[Graph, Probe, zenoh.Session]) -> None:
+    """A plain session that joins after the plan and forecast were published finds the
+    bridge's ros2dds liveliness tokens and receives both latched samples with get()."""
+    from liftsim_ros.bridge.liveliness import parse_route_token
+    from liftsim_ros.io.schemas import type_description_hash
+
+    g, _, _ = peer_graph
+    plan = m.drive_state_msg(1_700_000_000_000_000_000, (20.0, 1.0, 0.0, 0.0))
+    forecast = m.forecast_msg(1_700_000_000_000_000_000, np.full((2, 4), 0.4), np.full((2, 4), 12.5),
+                              np.full((2, 4), 84.0))  # fmt: skip
+    for topic, msg in (("/drive/plan", plan), ("/twin/forecast", forecast)):
+        talker = g.add_node(Talker(g.context, topic, msg, name=f"late_{topic.replace('/', '_')}"))
+        assert isinstance(talker, Talker)
+        assert g.wait_for(lambda t=talker: t.pub.get_subscription_count() >= 1, WAIT_S)
+        talker.send()  # once: only the cache can give it to someone who joins later
+    bridge = g["zenoh_bridge"]
+    assert isinstance(bridge, zb.ZenohBridgeNode)
+    port = int(bridge.options.session.listen[0].rsplit(":", 1)[1])  # type: ignore[index]
+    time.sleep(0.5)  # the single samples reach the bridge before the late session exists
+    late = raw_session("peer", port)
+    try:
+        assert wait_until(lambda: len(late.info.peers_zid()) >= 1, WAIT_S)
+        got: dict[str, bytes] = {}
+
+        def fetch() -> None:
+            for topic in ("/drive/plan", "/twin/forecast"):
+                for reply in late.get(f"{NS}{topic}", timeout=2.0):
+                    if reply.ok is not None:
+                        got[topic] = reply.ok.payload.to_bytes()
+
+        assert wait_until(lambda: len(got) == 2, WAIT_S, 0.2, fetch)
+        # the bytes off the wire (the exact CDR size; rclpy's serialize_message pads empty float64 sequences)
+        assert got == {"/drive/plan": cdr.serialize(plan), "/twin/forecast": cdr.serialize(forecast)}
+        tokens: list[str] = []
+
+        def lv() -> None:
+            tokens[:] = [str(r.ok.key_expr) for r in late.liveliness().get("@/*/@ros2_lv/**", timeout=2.0) if r.ok]
+
+        assert wait_until(lambda: any("@ros2_lv/MP/" in t for t in tokens), WAIT_S, 0.2, lv)
+        routes = {r.key: r for r in map(parse_route_token, [t for t in tokens if "/MP/" in t or "/MS/" in t])}
+        zid = str(bridge.bridge.session.zid())  # type: ignore[union-attr]
+        own = late.liveliness().get(f"@/{zid}/@ros2_lv", timeout=2.0)
+        assert f"@/{zid}/@ros2_lv" in [str(r.ok.key_expr) for r in own if r.ok]
+        fc = routes[f"{NS}/twin/forecast"]
+        assert (fc.zid, fc.kind, fc.type_name) == (zid, "MP", "sensor_msgs/msg/JointState")
+        assert (fc.qos.reliability, fc.qos.durability, fc.qos.depth) == ("reliable", "transient_local", 1)
+        assert fc.qos.type_hash == type_description_hash("sensor_msgs/msg/JointState")
+        imu = routes[f"{NS}/twin/car/imu"]
+        assert (imu.type_name, imu.qos.durability, imu.qos.depth) == ("sensor_msgs/msg/Imu", "volatile", 50)
+        assert set(routes) >= {f"{NS}{t}" for t in zb.TWIN_TOPICS}
+    finally:
+        late.close()
 
 
 # -- ingress ----------------------------------------------------------------------------------
@@ -161,16 +221,17 @@ def test_accel_ingress_drives_live_building_sway(peer_graph: tuple[Graph, Probe,
     pub = raw.declare_publisher(f"{NS}/sensors/accel/roof", encoding=zenoh.Encoding.APPLICATION_JSON)
     assert wait_until(lambda: pub.matching_status.matching, WAIT_S)  # type: ignore[attr-defined]  # stub says bool
 
-    # 0.3 Hz sway of 0.2 m in-plane / 0.1 m out-of-plane: 5 s of samples at 50 Hz, stamped from now
-    # (ahead of the wall clock as they are sent 4x faster than real time; never stale)
+    # 0.3 Hz sway of 0.2 m in-plane / 0.1 m out-of-plane: 5 s of samples at 50 Hz, stamped from now and
+    # sent up to 0.5 s before their stamps (ingress rejects stamps more than 1 s ahead of its clock)
     w = 2 * math.pi * 0.3
     t0_ns, n = time.time_ns(), 250
     samples = [ImuSample(t0_ns + i * 20_000_000, "roof_accel",
                          (0.2 * w * w * math.sin(w * i * 0.02), 0.1 * w * w * math.cos(w * i * 0.02), 9.81), i)
                for i in range(n)]  # fmt: skip
     for s in samples:
+        while time.time_ns() < s.stamp_ns - 500_000_000:
+            time.sleep(0.002)
         pub.put(accel_to_json(s))
-        time.sleep(0.005)
     stamps = [s.stamp_ns for s in samples]
 
     def displacements() -> list[tuple[int, tuple[float, float]]]:
@@ -197,7 +258,8 @@ def test_accel_ingress_drives_live_building_sway(peer_graph: tuple[Graph, Probe,
 def test_bad_samples_are_counted_and_the_bridge_keeps_going(peer_graph: tuple[Graph, Probe, zenoh.Session]) -> None:
     g, probe, raw = peer_graph
     key = f"{NS}/sensors/accel/roof"
-    stamp = time.time_ns() + 10 * m.NS_PER_S  # after the previous test's stamps
+    # after the previous test's stamps (at most 0.5 s ahead when sent), within ingress's 1 s tolerance
+    stamp = time.time_ns() + 700_000_000
     nan = b'{"stamp_ns": %d, "frame_id": "roof_accel", "accel_m_s2": [NaN, 0.0, 9.81], "seq": 1}' % stamp
     oversized = accel_to_json(ImuSample(stamp, "roof_accel", (0.0, 0.0, 9.81), 1)) + b" " * 600
     before = len(statuses(probe))

@@ -12,7 +12,7 @@
     open_retry_s: 1.0                      # started before the router: keep trying (ERROR on /diagnostics)
     namespace: buildings/a/lifts/1
     egress_allow: ["{ns}/**"]
-    egress_json_topics: ["/twin/risk"]
+    egress_json_topics: ["/twin/risk/impact", "/twin/risk/resonance"]
     json_rate_hz: 1.0
     # the building's roof gateway, shared by every car of building a
     accel_key: "buildings/a/sensors/accel/**"

@@ -4,7 +4,13 @@ The node hands over the serialised message exactly as a raw subscription receive
 it; the bytes go out unchanged (encoding ``application/cdr``), so a remote
 zenoh-bridge-ros2dds or rmw-less consumer can deserialise them as the ROS type.
 A dashboard copy may be published as JSON (``application/json``) from a plain dict
-on ``<key>/<json_key_suffix>``.
+on ``json/<key>`` (:data:`JSON_PREFIX`: outside the CDR key space, where a ros2dds peer would
+take ``<key>/json`` for a ROS topic of its own); the allow-list is checked on the CDR key.
+
+Transient-local (latched) topics (:meth:`Egress.declare_latched`) keep their last ``depth``
+samples: they go out through a ``zenoh.ext`` AdvancedPublisher with a cache (what
+zenoh-bridge-ros2dds 1.x's AdvancedSubscriber queries for history) and a queryable on the key
+itself answers a plain late joiner's ``session.get(key)`` with them.
 
 ``publish_*`` never raise for a bad message: they return False and count the
 reason (``not_allowed``, ``oversized``, ``bad_cdr_header``, ``too_short``,
@@ -17,18 +23,23 @@ from __future__ import annotations
 import json
 import threading
 import time
+from collections import deque
 from collections.abc import Mapping
 from typing import Any
 
 import zenoh
+import zenoh.ext
 
 from liftsim_ros.bridge.cdr import CdrRejected, check_header
 from liftsim_ros.bridge.config import EgressOptions
 from liftsim_ros.bridge.keys import KeyAllowList, normalize_namespace, topic_to_key
 from liftsim_ros.bridge.ratelimit import Clock, KeyRateLimiter
 from liftsim_ros.bridge.stats import BridgeStats
+from liftsim_ros.errors import ConfigError
 
 Payload = bytes | bytearray | memoryview
+#: first chunk of the JSON copies' keys: ``json/<namespace>/<topic>``
+JSON_PREFIX = "json"
 
 
 class Egress:
@@ -43,8 +54,10 @@ class Egress:
         options: EgressOptions | None = None,
         namespace: str = "",
         clock: Clock = time.monotonic,
+        json_prefix: str = JSON_PREFIX,
     ):
         self.options = options or EgressOptions()
+        self.json_prefix = normalize_namespace(json_prefix, "egress.json_prefix")
         self.namespace = normalize_namespace(namespace, "egress.namespace")
         self._session = session
         self._allow = KeyAllowList(self.options.allow, "egress.allow")
@@ -52,7 +65,9 @@ class Egress:
         self._stats = BridgeStats("egress")
         self._lock = threading.Lock()
         self._keys: dict[str, str] = {}
-        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._publishers: dict[str, Any] = {}
+        self._latched: dict[str, deque[tuple[bytes, zenoh.Encoding]]] = {}
+        self._queryables: list[Any] = []
         self._closed = False
         self._congestion = (
             zenoh.CongestionControl.DROP if self.options.congestion_control == "drop" else zenoh.CongestionControl.BLOCK
@@ -68,20 +83,57 @@ class Egress:
         return key
 
     def json_key_for(self, topic: str) -> str:
-        return f"{self.key_for(topic)}/{self.options.json_key_suffix}"
+        """``json/<key>``: the JSON copy's key, outside the CDR key space."""
+        return f"{self.json_prefix}/{self.key_for(topic)}" if self.json_prefix else f"{self.key_for(topic)}/json"
 
-    def _publisher(self, key: str, encoding: zenoh.Encoding) -> zenoh.Publisher:
+    def declare_latched(self, topic: str, depth: int = 1) -> str:
+        """Keep the last ``depth`` samples of a transient-local topic for late joiners (see the
+        module docstring); returns its key. Call before the first publish."""
+        if not isinstance(depth, int) or depth < 1:
+            raise ConfigError("depth", depth, "an integer >= 1 (samples kept for late joiners)")
+        key = self.key_for(topic)
+        with self._lock:
+            if key in self._latched:
+                return key
+            self._latched[key] = deque(maxlen=depth)
+        self._queryables.append(self._session.declare_queryable(key, self._on_query))
+        return key
+
+    def _on_query(self, query: zenoh.Query) -> None:
+        key = str(query.key_expr)
+        with self._lock:
+            samples = list(self._latched.get(key, ()))
+        for data, encoding in samples:
+            try:
+                query.reply(key, data, encoding=encoding)
+            except zenoh.ZError:
+                return
+
+    def _publisher(self, key: str, encoding: zenoh.Encoding) -> Any:
         pub = self._publishers.get(key)
         if pub is None:
             with self._lock:
                 pub = self._publishers.get(key)
                 if pub is None:
-                    pub = self._session.declare_publisher(
-                        key,
-                        encoding=encoding,
-                        congestion_control=self._congestion,
-                        express=self.options.express,
-                    )
+                    cache = self._latched.get(key)
+                    pub = None
+                    if cache is not None:
+                        try:  # needs timestamping in the session's configuration (bridge.session sets it)
+                            pub = zenoh.ext.declare_advanced_publisher(
+                                self._session,
+                                key,
+                                encoding=encoding,
+                                congestion_control=self._congestion,
+                                express=self.options.express,
+                                cache=zenoh.ext.CacheConfig(max_samples=cache.maxlen),
+                                publisher_detection=True,
+                            )
+                        except zenoh.ZError:
+                            pub = None  # the queryable still serves late joiners' get()
+                    if pub is None:
+                        pub = self._session.declare_publisher(
+                            key, encoding=encoding, congestion_control=self._congestion, express=self.options.express
+                        )
                     self._publishers[key] = pub
         return pub
 
@@ -104,7 +156,7 @@ class Egress:
         return self._put(key, data, zenoh.Encoding.APPLICATION_CDR)
 
     def publish_json(self, topic: str, value: Mapping[str, object]) -> bool:
-        """Put a decoded message (plain dict of str/int/float/bool/list/dict) as JSON."""
+        """Put a decoded message (plain dict of str/int/float/bool/list/dict) as JSON on ``json/<key>``."""
         key = self.json_key_for(topic)
         self._stats.seen()
         try:
@@ -115,17 +167,17 @@ class Egress:
         except (TypeError, RecursionError) as exc:
             self._stats.reject("not_serialisable", key, str(exc))
             return False
-        if not self._admit(key, len(data), counted=True):
+        if not self._admit(key, len(data), counted=True, allow_key=self.key_for(topic)):
             return False
         return self._put(key, data, zenoh.Encoding.APPLICATION_JSON)
 
-    def _admit(self, key: str, nbytes: int, counted: bool = False) -> bool:
+    def _admit(self, key: str, nbytes: int, counted: bool = False, allow_key: str | None = None) -> bool:
         if not counted:
             self._stats.seen()
         if self._closed:
             self._stats.reject("closed", key)
             return False
-        if not self._allow.allows(key):
+        if not self._allow.allows(allow_key or key):
             self._stats.reject("not_allowed", key)
             return False
         if nbytes > self.options.max_payload_bytes:
@@ -144,6 +196,10 @@ class Egress:
         except zenoh.ZError as exc:
             self._stats.reject("put_failed", key, str(exc))
             return False
+        cache = self._latched.get(key)
+        if cache is not None:
+            with self._lock:
+                cache.append((data, encoding))
         self._stats.ok(key, len(data))
         return True
 
@@ -158,6 +214,8 @@ class Egress:
                 return
             self._closed = True
             pubs, self._publishers = list(self._publishers.values()), {}
+            pubs += self._queryables
+            self._queryables = []
         for pub in pubs:
             try:
                 pub.undeclare()

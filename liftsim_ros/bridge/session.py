@@ -59,6 +59,8 @@ def config_entries(opts: SessionOptions) -> list[tuple[str, object]]:
         ("connect/endpoints", list(opts.connect)),
         ("scouting/multicast/enabled", opts.multicast_scouting),
         ("scouting/gossip/enabled", opts.gossip_scouting),
+        # the egress's AdvancedPublisher caches (latched topics, zenoh-bridge-ros2dds history) need timestamps
+        ("timestamping/enabled", True),
     ]
     delay = opts.scouting_delay_ms
     if delay is None and not opts.multicast_scouting:

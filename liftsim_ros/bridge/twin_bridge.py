@@ -19,6 +19,7 @@ import zenoh
 from liftsim_ros.bridge.config import BridgeOptions
 from liftsim_ros.bridge.egress import Egress
 from liftsim_ros.bridge.ingress import Ingress
+from liftsim_ros.bridge.liveliness import Liveliness
 from liftsim_ros.bridge.ratelimit import Clock
 from liftsim_ros.bridge.session import open_session
 
@@ -40,6 +41,8 @@ class TwinBridge:
         self.session = session if session is not None else open_session(self.options.session)
         self.egress = Egress(self.session, self.options.egress, self.options.namespace, clock)
         self.ingress = Ingress(self.session, self.options.ingress, clock)
+        #: zenoh-bridge-ros2dds liveliness tokens of the routes this bridge announces
+        self.liveliness = Liveliness(self.session)
         self._closed = False
 
     @property
@@ -64,6 +67,7 @@ class TwinBridge:
         if self._closed:
             return
         self._closed = True
+        self.liveliness.close()
         self.ingress.close()
         self.egress.close()
         if self._owns_session:

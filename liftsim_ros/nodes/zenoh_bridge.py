@@ -8,8 +8,8 @@ back-off), lease_ms (0: Zenoh's), open_retry_s (zenoh.open is retried this often
 fails); tls_* (file paths, Zenoh's transport/link/tls keys), auth_user, auth_password_file,
 auth_dictionary_file (transport/auth/usrpwd). namespace, e.g. ``buildings/a/lifts/1``.
 egress: egress_topics ("topic" or "topic=pkg/msg/Type"), egress_json_topics + json_rate_hz
-(decoded copies on ``<key>/json``), egress_allow ([] = ``{ns}/**``), egress_rates
-("key_expr=rate_hz[=burst]"), egress_max_payload_bytes.
+(decoded copies on ``json/<key>``, outside the CDR key space), egress_allow ([] = ``{ns}/**``),
+egress_rates ("key_expr=rate_hz[=burst]"), egress_max_payload_bytes.
 ingress: accel_key ("" = off) -> accel_topic (sensor_msgs/Imu), accel_max_abs_m_s2,
 accel_max_json_bytes; ingress_cdr ("key_expr=topic=pkg/msg/Type"), ingress_cdr_validate
 (deserialise before republishing), ingress_allow ([] = everything subscribed),
@@ -18,6 +18,14 @@ ingress_future_tolerance_s (stamps further ahead of the wall clock are rejected)
 ingress_max_abs_value and ingress_value_bounds ("key_expr=lo=hi": every float of a CDR
 message on those keys in [lo, hi]). Empty strings in a list are ignored (``[""]`` is
 an empty list: ROS cannot type ``[]``).
+
+zenoh-bridge-ros2dds interop (:mod:`liftsim_ros.bridge.liveliness`): once the session is open,
+every egress topic is announced with a publisher liveliness token
+(``@/<zid>/@ros2_lv/MP/<key>/<type>/<qos>``, the contract's QoS and the type's RIHS01 hash) and
+every concrete ingress CDR key with a subscriber token (``MS``), so a ros2dds bridge on the
+same Zenoh network creates the DDS side by itself. Transient-local topics (``/drive/plan``,
+``/twin/forecast``) are served from a publication cache: a late joiner's ``get(key)`` (and a
+ros2dds bridge's history query) receives the latched sample.
 
 Egress subscriptions are raw (CDR bytes go out unchanged). Ingress callbacks run on Zenoh
 threads and publish directly: rclpy's ``Publisher.publish`` holds the publisher handle for
@@ -59,12 +67,16 @@ from liftsim_ros.bridge import (
     ValueBound,
     topic_to_key,
 )
+from liftsim_ros.bridge.keys import is_concrete_key
+from liftsim_ros.bridge.liveliness import PUBLISHER, SUBSCRIBER, RouteQos
 from liftsim_ros.errors import ConfigError
 from liftsim_ros.io import messages as m
 from liftsim_ros.nodes.ros_env import StatusReporter, declare, spin_node, topic_qos
 
-TWIN_TOPICS = ["/twin/rope/envelope", "/twin/rope/frequencies", "/twin/car/imu", "/twin/forecast", "/twin/risk",
-               "/diagnostics", "/building/sway/displacement", "/drive/state"]  # fmt: skip
+#: default egress: the twin's outputs, its risk topics (every contract topic under /twin/risk), inputs
+TWIN_TOPICS = ["/twin/rope/envelope", "/twin/rope/frequencies", "/twin/car/imu", "/twin/forecast"] + [
+    t.name for t in contract.TOPICS if t.name == "/twin/risk" or t.name.startswith("/twin/risk/")
+] + ["/diagnostics", "/building/sway/displacement", "/drive/state", "/drive/plan"]
 _SA, _TLS = Parameter.Type.STRING_ARRAY, ("root_ca_certificate", "listen_certificate", "listen_private_key",
                                           "connect_certificate", "connect_private_key")  # fmt: skip
 DEFAULTS: dict[str, Any] = {
@@ -110,6 +122,16 @@ def to_plain(v: Any) -> Any:
     if hasattr(v, "tolist") or isinstance(v, list | tuple):
         return [to_plain(x) for x in (v.tolist() if hasattr(v, "tolist") else v)]
     return v
+
+
+def route_qos(topic: str, type_name: str | None) -> tuple[str, RouteQos]:
+    """(type, QoS with type hash) a route token announces: the contract's, or reliable depth 10."""
+    from liftsim_ros.io.schemas import type_description_hash
+
+    known = {t.name: t for t in contract.TOPICS}.get(topic)
+    name = type_name or (known.type if known is not None else "")
+    q = known.qos if known is not None else contract.QoS()
+    return name, RouteQos(q.reliability, q.durability, q.depth, type_hash=type_description_hash(name))
 
 
 def bridge_options(p: dict[str, Any]) -> BridgeOptions:
@@ -187,12 +209,14 @@ class ZenohBridgeNode(Node):
         self._json_last: dict[str, float] = {}
         self._last_rejected = 0
         self.egress: dict[str, type] = {}
+        self.routes: dict[str, tuple[str, str, RouteQos]] = {}  # topic -> (MP|MS, type, QoS) to announce
         json_topics = set(p["egress_json_topics"])
         for item in list(p["egress_topics"]) + [t for t in json_topics if t not in p["egress_topics"]]:
             topic, _, type_name = str(item).partition("=")
             cls, q = topic_type_qos(topic, type_name or None, "egress_topics")
             topic_to_key(topic, self.options.namespace)  # a bad topic name fails here, not in a callback
             self.egress[topic] = cls
+            self.routes[topic] = (PUBLISHER, *route_qos(topic, type_name or None))
             self.create_subscription(cls, topic, partial(self.on_ros, topic, topic in json_topics), q, raw=True)
         self.ingress_cdr: list[tuple[str, Any, CdrType]] = []
         for item in p["ingress_cdr"]:
@@ -204,6 +228,8 @@ class ZenohBridgeNode(Node):
             self.ingress_cdr.append(
                 (ke(parts[0]), self.create_publisher(cls, parts[1], q), CdrType(parts[2], None, deser))
             )
+            if is_concrete_key(ke(parts[0])):
+                self.routes[ke(parts[0])] = (SUBSCRIBER, *route_qos(parts[1], parts[2]))
         self.pub_accel = self.create_publisher(Imu, str(p["accel_topic"]), topic_qos("/building/sway/accel"))
         self.status = StatusReporter(self, "liftsim/zenoh_bridge", self.report)
         self._open_timer = self.create_timer(float(p["open_retry_s"]), self.try_open)
@@ -222,6 +248,11 @@ class ZenohBridgeNode(Node):
             self.get_logger().error(f"{exc} (retrying)", throttle_duration_sec=10.0)
             return
         try:
+            for name, (kind, type_name, qos) in self.routes.items():
+                key = bridge.egress.key_for(name) if kind == PUBLISHER else name
+                if kind == PUBLISHER and qos.durability == "transient_local":
+                    bridge.egress.declare_latched(name, max(1, qos.depth))
+                bridge.liveliness.announce(kind, key, type_name, qos)
             if self.accel_key:
                 bridge.ingress.subscribe_accel(self.accel_key, self.on_accel)
             for key_expr, pub, cdr_type in self.ingress_cdr:
