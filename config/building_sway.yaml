@@ -18,6 +18,7 @@ building_sway:
     max_abs_m_s2: 5.0            # |a| above this is rejected ("magnitude")
     max_gap_s: 0.5               # a longer gap restarts the stream ("gap")
     stale_after_s: 2.0           # no accepted sample this long: STALE, nothing published
+    max_future_s: 0.25           # a sample stamped further ahead of the node's clock is rejected (never the reference)
     # replay: recorded displacement (geometry_msgs/Vector3Stamped, m) remapped by the player
     replay_topic: /replay/building/sway/displacement
     max_displacement_m: 5.0

@@ -15,3 +15,5 @@ drive_profile:
     # floors_m: [0.0, 118.0, 236.0]
     dwell_s: 5.0                 # dwell at intermediate stops
     start_delay_s: 2.0           # the sequence starts this long after the first clock reading
+    min_speed_limit_m_s: 0.1     # lowest /drive/speed_limit accepted (below: ignored with a WARN); above the rated
+                                 # speed a limit is capped to it (WARN); an accepted limit persists until the next

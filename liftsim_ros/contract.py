@@ -118,7 +118,9 @@ TOPICS: tuple[Topic, ...] = (
         "hoistway",
         STATE_QOS,
         "controllers / operator / sway_operation",
-        "target car height (m above the bottom landing); the drive replans smoothly",
+        "target car height (m above the bottom landing), accepted in [0, travel]; the drive replans "
+        "smoothly from its current state under the speed limit in force and drops the rest of a scripted "
+        "trip; a non-finite or out-of-shaft value is ignored with a WARN on /diagnostics",
     ),
     Topic(
         "/drive/speed_limit",
@@ -128,7 +130,10 @@ TOPICS: tuple[Topic, ...] = (
         "-",
         STATE_QOS,
         "controllers / sway_operation",
-        "speed limit (m/s, > 0); the drive replans the running trip under it",
+        "speed limit (m/s), accepted in [min_speed_limit_m_s (0.1), rated speed]: above the rated speed "
+        "capped to it, non-finite or below the minimum ignored (limit unchanged), either with a WARN "
+        "saying so; an accepted limit replans the running leg and the rest of a scripted trip and stays "
+        "in force for later commands until the next limit (the rated speed lifts it)",
     ),
     Topic(
         "/drive/encoder",
