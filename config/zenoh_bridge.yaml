@@ -41,7 +41,7 @@ zenoh_bridge:
     ingress_allow: ["**"]        # a received key must match one of these
     ingress_rates: ["{ns}/sensors/accel/**=200=50"]   # one token bucket per rule, shared by all its keys
     ingress_max_payload_bytes: 1048576
-    ingress_future_tolerance_s: 1.0   # a stamp further ahead of this host's clock is rejected ("future")
+    ingress_future_tolerance_s: 0.25  # a stamp further ahead of this host's clock is rejected ("future")
     ingress_max_abs_value: 1.0e+6     # every float of a deserialised CDR sample: finite and |x| <= this
     ingress_value_bounds: [""]   # "key_expr=lo=hi", e.g. "{ns}/cmd/speed_limit=0.05=4.0"
     # -- TLS (tls/... endpoints) and user/password: Zenoh's own keys, file paths -----------

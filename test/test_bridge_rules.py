@@ -235,7 +235,7 @@ def test_ingress_rejects_future_and_invalid_stamps_and_keeps_serving() -> None:
     key = "buildings/a/sensors/accel/roof"
     assert ing.accept_accel(key, _accel_json(now - 20_000_000, 0)) is not None  # type: ignore[attr-defined]
     assert ing.accept_accel(key, _accel_json(now + 3600 * 10**9, 1)) is None  # type: ignore[attr-defined]
-    assert ing.accept_accel(key, _accel_json(now + 500_000_000, 2)) is not None  # within 1 s: clock skew
+    assert ing.accept_accel(key, _accel_json(now + 200_000_000, 2)) is not None  # within 0.25 s: clock skew
     assert ing.accept_accel(key, _accel_json(2**62, 3)) is None  # sec beyond int32  # type: ignore[attr-defined]
     # a later valid sample still passes: the future one was never a reference
     assert ing.accept_accel(key, _accel_json(now + 10_000_000, 4)) is not None  # type: ignore[attr-defined]

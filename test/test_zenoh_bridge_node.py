@@ -7,7 +7,7 @@ Waits are bounded polls (a publish repeated until it is seen); nothing asserts o
   under ``<ns>/twin/car/imu`` (and as JSON under ``json/<ns>/...``);
 - zenoh-bridge-ros2dds interop: a plain session joining late finds the bridge's liveliness
   tokens and gets the latched /twin/forecast and /drive/plan with ``get()``;
-- ingress: gateway JSON samples of a 0.3 Hz sway (50 Hz sample stamps, sent up to 0.5 s
+- ingress: gateway JSON samples of a 0.3 Hz sway (50 Hz sample stamps, sent up to 0.1 s
   before their stamps) drive building_sway (source: live); its displacement equals the integrator
   run offline on the same samples; malformed, NaN and oversized samples are counted on
   /diagnostics and the bridge keeps going;
@@ -222,14 +222,14 @@ def test_accel_ingress_drives_live_building_sway(peer_graph: tuple[Graph, Probe,
     assert wait_until(lambda: pub.matching_status.matching, WAIT_S)  # type: ignore[attr-defined]  # stub says bool
 
     # 0.3 Hz sway of 0.2 m in-plane / 0.1 m out-of-plane: 5 s of samples at 50 Hz, stamped from now and
-    # sent up to 0.5 s before their stamps (ingress rejects stamps more than 1 s ahead of its clock)
+    # sent up to 0.1 s before their stamps (ingress and building_sway reject stamps more than 0.25 s ahead)
     w = 2 * math.pi * 0.3
     t0_ns, n = time.time_ns(), 250
     samples = [ImuSample(t0_ns + i * 20_000_000, "roof_accel",
                          (0.2 * w * w * math.sin(w * i * 0.02), 0.1 * w * w * math.cos(w * i * 0.02), 9.81), i)
                for i in range(n)]  # fmt: skip
     for s in samples:
-        while time.time_ns() < s.stamp_ns - 500_000_000:
+        while time.time_ns() < s.stamp_ns - 100_000_000:
             time.sleep(0.002)
         pub.put(accel_to_json(s))
     stamps = [s.stamp_ns for s in samples]
@@ -258,8 +258,8 @@ def test_accel_ingress_drives_live_building_sway(peer_graph: tuple[Graph, Probe,
 def test_bad_samples_are_counted_and_the_bridge_keeps_going(peer_graph: tuple[Graph, Probe, zenoh.Session]) -> None:
     g, probe, raw = peer_graph
     key = f"{NS}/sensors/accel/roof"
-    # after the previous test's stamps (at most 0.5 s ahead when sent), within ingress's 1 s tolerance
-    stamp = time.time_ns() + 700_000_000
+    # after the previous test's stamps (at most 0.1 s ahead when sent), within the 0.25 s tolerance
+    stamp = time.time_ns() + 150_000_000
     nan = b'{"stamp_ns": %d, "frame_id": "roof_accel", "accel_m_s2": [NaN, 0.0, 9.81], "seq": 1}' % stamp
     oversized = accel_to_json(ImuSample(stamp, "roof_accel", (0.0, 0.0, 9.81), 1)) + b" " * 600
     before = len(statuses(probe))

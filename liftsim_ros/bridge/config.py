@@ -354,7 +354,7 @@ class IngressOptions:
     default_rate: RateRule | None = None
     accel: AccelLimits = field(default_factory=AccelLimits)
     cdr_representations: tuple[int, ...] = (0x0000, 0x0001)
-    future_tolerance_s: float = 1.0
+    future_tolerance_s: float = 0.25  # building_sway's max_future_s: the same edge rule
     max_abs_value: float = DEFAULT_MAX_ABS_VALUE
     value_bounds: tuple[ValueBound, ...] = ()
 

@@ -28,7 +28,7 @@ from liftsim_ros.bridge.config import ValueBound
 from liftsim_ros.monitors import input_checks as ic
 
 #: how far ahead of the receiver's clock a stamp may be by default (clock skew between hosts), ns
-DEFAULT_FUTURE_TOLERANCE_NS = 1_000_000_000
+DEFAULT_FUTURE_TOLERANCE_NS = 250_000_000
 #: nested message depth walked at most (ROS messages are shallow; this stops a cycle)
 _MAX_DEPTH = 16
 

@@ -86,7 +86,7 @@ DEFAULTS: dict[str, Any] = {
     "egress_rates": _SA, "egress_max_payload_bytes": 1 << 20,
     "accel_key": "{ns}/sensors/accel/**", "accel_topic": "/building/sway/accel", "accel_max_abs_m_s2": 50.0,
     "accel_max_json_bytes": 1024, "ingress_cdr": _SA, "ingress_cdr_validate": True, "ingress_allow": _SA,
-    "ingress_rates": _SA, "ingress_max_payload_bytes": 1 << 20, "ingress_future_tolerance_s": 1.0,
+    "ingress_rates": _SA, "ingress_max_payload_bytes": 1 << 20, "ingress_future_tolerance_s": 0.25,
     "ingress_max_abs_value": 1.0e6, "ingress_value_bounds": _SA,
     **{f"tls_{k}": "" for k in _TLS}, "tls_enable_mtls": False, "tls_verify_name_on_connect": True,
     "auth_user": "", "auth_password_file": "", "auth_dictionary_file": "",
