@@ -9,7 +9,9 @@ Benchmarks:
   latency from a sway sample to the monitor's diagnostic);
 - ``bridge``: messages per second and latency through the Zenoh bridge, both ways;
 - ``vertical``: real-time factor of the full moving model with the vertical
-  model off, the thesis's three masses and the seed-001 coupled structure.
+  model off, the thesis's three masses and the seed-001 coupled structure;
+- ``soak``: the live twin left running on wall time (``--duration``, default 600 s):
+  RSS growth, missed deadlines, output rate, caught exceptions, watchdog problems.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import sys
 
 from liftsim_ros.commands.argtypes import bounded_float, existing_path, int_list
 
-BENCHES = ("speed", "recorder", "realtime", "bridge", "vertical")
+BENCHES = ("speed", "recorder", "realtime", "bridge", "vertical", "soak")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -31,7 +33,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--modes", type=int_list(1, 16), default=None,
                    help="mode counts for the speed bench, each 1..16 (default 2,4,8)")
     p.add_argument("--duration", type=bounded_float(0.0, 86_400.0, lo_open=True, unit="s"), default=None,
-                   help="seconds for recorder (10), realtime (60) and bridge (10)")
+                   help="seconds for recorder (10), realtime (60), bridge (10) and soak (600)")
     p.add_argument("--rate", type=bounded_float(1.0, 1e6, unit="msg/s"), default=None,
                    help="messages per second for the recorder bench (10000)")
     p.add_argument("--low-latency", action="store_true",
@@ -89,6 +91,11 @@ def run(args: argparse.Namespace) -> int:
         n_vert_modes = args.modes[0] if args.modes else 4
         for row in run_vertical_bench(config, n_vert_modes, log=log):
             _print_dict(f"vertical/{row['vertical']}", row, args.json)
+    if "soak" in args.what:
+        from liftsim_ros.bench.soak import run_soak_bench
+
+        res = run_soak_bench(args.duration or 600.0, args.config, progress=log)
+        _print_dict("soak", res, args.json)
     return 0
 
 
