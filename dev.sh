@@ -15,11 +15,13 @@ if [ ! -x "$venv/bin/python" ]; then
   echo "dev.sh: creating virtual environment in $venv" >&2
   "$py" -m venv "$venv"
 fi
-if [ ! -f "$stamp" ] || [ requirements.txt -nt "$stamp" ] || [ setup.py -nt "$stamp" ]; then
+if [ ! -f "$stamp" ] || [ requirements.txt -nt "$stamp" ] || [ setup.py -nt "$stamp" ] \
+   || [ constraints.txt -nt "$stamp" ]; then
   echo "dev.sh: installing dependencies (first run takes a few minutes)" >&2
   "$venv/bin/python" -m pip install -q --upgrade pip >/dev/null
-  "$venv/bin/python" -m pip install -q -r requirements.txt
-  "$venv/bin/python" -m pip install -q --no-deps -e .
+  # constraints.txt pins every package (and every dependency) to the versions the tests ran with
+  "$venv/bin/python" -m pip install -q -c constraints.txt -r requirements.txt
+  "$venv/bin/python" -m pip install -q -c constraints.txt --no-deps -e .
   touch "$stamp"
 fi
 export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:-$venv}"

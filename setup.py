@@ -34,7 +34,26 @@ setup(
         ("share/" + package_name + "/rviz", glob("rviz/*.rviz")),
     ],
     package_data={package_name: ["data/*.yaml", "data/interfaces/share/*/msg/*"]},
-    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "matplotlib", "mcap", "zstandard"],
+    # what liftsim_ros imports (lower bounds; the tested versions are pinned in constraints.txt).
+    # ROS client libraries and messages (rclpy, *_msgs) come from the ROS install (package.xml) or,
+    # for pip users, from the ros-* wheels in requirements.txt.
+    install_requires=[
+        "setuptools",
+        "numpy>=1.26",
+        "scipy>=1.11",
+        "pyyaml>=6.0",
+        "matplotlib>=3.8",
+        "mcap>=1.2",
+        "zstandard>=0.22",
+        "eclipse-zenoh>=1.0",
+        "foxglove-sdk>=0.30",
+        "numba>=0.60",
+    ],
+    extras_require={
+        "study": ["dask[distributed]>=2024.1", "pyarrow>=15"],
+        "test": ["pytest>=8", "pytest-timeout>=2.3", "rosbags>=0.10", "mcap-ros2-support>=0.5", "websockets>=12",
+                 "playwright>=1.40", "ruff>=0.5", "mypy>=1.10", "types-PyYAML"],
+    },
     zip_safe=True,
     maintainer="liftsim_ros developers",
     maintainer_email="liftsim@example.com",
