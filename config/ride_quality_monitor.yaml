@@ -19,3 +19,4 @@ ride_quality_monitor:
     warn_vertical_pk_pk_m_s2: 0.20
     error_vertical_pk_pk_m_s2: 0.40
     publish_rate_hz: 1.0
+    imu_topic: /twin/car/vibration  # the twin's 256 Hz car vibration (/twin/car/imu at 100 Hz is up-sampled)

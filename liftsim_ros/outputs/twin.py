@@ -110,6 +110,10 @@ class TwinHealth:
     forecast_error: str = ""
     forecast_wall_s: float | None = None
     forecast_source: str = ""
+    #: more rules: callables returning (level, message) pairs, consulted by :meth:`checks`
+    extra_checks: list[Callable[[], list[tuple[int, str]]]] = field(default_factory=list)
+    #: more key-values: callables returning a mapping, merged by :meth:`values`
+    extra_values: list[Callable[[], dict[str, object]]] = field(default_factory=list)
     _prev_tick_ns: int | None = field(default=None, repr=False)
 
     def account(self, t_ns: int, lag_s: float | None, compute_s: float, period_ns: int, wall_clock: bool) -> None:
@@ -144,26 +148,34 @@ class TwinHealth:
         if self.forecast_wall_s is not None:
             values["forecast_wall_s"] = self.forecast_wall_s
             values["forecast_sway"] = self.forecast_source
+        for more in self.extra_values:
+            values.update(more())
         return values
 
     def checks(self, core: TwinCore | None, sway_age_s: float, delay_s: float) -> list[tuple[int, str]]:
         """(level, message) of every rule that applies; :meth:`status` takes the worst."""
-        out: list[tuple[int, str]] = []
         if self.error:
-            out.append((ERROR, f"integration stopped, no state published: {self.error}"))
-        elif core is None:
-            out.append((STALE, "waiting for the clock"))
-        elif sway_age_s > self.sway_timeout_s + delay_s:
+            return [(ERROR, f"integration stopped, no state published: {self.error}")]
+        if core is None:
+            return [(STALE, "waiting for the clock")]
+        out: list[tuple[int, str]] = []
+        if sway_age_s > self.sway_timeout_s + delay_s:
             out.append((WARN, "sway input stale: holding the last sample"))
+        for more in self.extra_checks:
+            out += [c for c in more() if c[0] != OK]
         return out
 
     def status(
         self, core: TwinCore | None, sway_age_s: float, delay_s: float = 0.0
     ) -> tuple[int, str, dict[str, object]]:
-        """(level, message, key-values) of the twin's status."""
+        """(level, message, key-values) of the twin's status: the worst level of the checks, with the
+        messages of every check at that level."""
+        values = self.values(core, sway_age_s)
         found = self.checks(core, sway_age_s, delay_s)
-        level, message = max(found, key=lambda c: c[0]) if found else (OK, "running")
-        return level, message, self.values(core, sway_age_s)
+        if not found:
+            return OK, "running", values
+        level = max(lv for lv, _ in found)
+        return level, "; ".join(msg for lv, msg in found if lv == level), values
 
     def diagnostic(self, t_ns: int, core: TwinCore | None, sway_age_s: float, delay_s: float = 0.0) -> Out:
         level, message, values = self.status(core, sway_age_s, delay_s)
@@ -323,11 +335,14 @@ def forecast_job(
     method: str = "modal",
     n_points: int = 21,
     moving: bool = True,
+    sway: Any = None,
 ) -> tuple[ForecastJob, str]:
-    """The forecast request for ``plan`` from the core's current state; returns (job, sway source)."""
+    """The forecast request for ``plan`` from the core's current state; returns (job, sway source).
+    ``sway``: the source the harmonic estimate is phased to (default the core's own)."""
     f, a, src = forecast_sway(case, estimate)
     st = core.stepper
-    sway_now = np.asarray(core.inputs.sway.sample(st.t_s), dtype=float).reshape(2, 3)
+    src_sway = core.inputs.sway if sway is None else sway
+    sway_now = np.asarray(src_sway.sample(st.t_s), dtype=float).reshape(2, 3)
     job = ForecastJob(case, (plan.t, plan.p, plan.v, plan.a), st.t_s, st.q.copy(), st.v.copy(), method,
                       n_points, moving, (float(f[0]), float(f[1])), (float(a[0]), float(a[1])), sway_now)  # fmt: skip
     return job, src
