@@ -131,6 +131,9 @@ class TwinNode(Node):
         self.have_plan = False
         self.estimate: m.SwayEstimateValues | None = None
         self._forecast_busy = False
+        # a forecast that ends in the worker starts the next pending one from the executor (a plan that
+        # arrived while it ran would otherwise wait for the next tick, which a lock-step clock withholds)
+        self._forecast_done = self.create_guard_condition(self._maybe_forecast)
         self._executor: ProcessPoolExecutor | None = None
         self._unforecast: tuple[int, PlanProfile] | None = None
         self._last_plan: tuple[int, PlanProfile] | None = None
@@ -282,6 +285,7 @@ class TwinNode(Node):
                     self.get_logger().error(f"forecast failed: {self.health.forecast_error}")
             finally:
                 self._forecast_busy = False
+                self._forecast_done.trigger()  # wakes the executor: start the plan that came in meanwhile
 
         self._pool().submit(run_forecast, job).add_done_callback(done)
 
