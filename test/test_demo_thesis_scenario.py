@@ -19,19 +19,22 @@ from pathlib import Path
 
 import pytest
 
-from liftsim_ros.commands.demo import collect_episodes
+from liftsim_ros.batch.findings import read_findings
 from liftsim_ros.physics.config import default_case_path, load_lift_case
 from liftsim_ros.physics.modes import resonance_map
 
+pytestmark = pytest.mark.slow
 
-def _demo(out: Path, duration_s: float, *extra: str) -> None:
+
+def _demo(out: Path, duration_s: float, *extra: str) -> Path:
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     proc = subprocess.run(
         [sys.executable, "-m", "liftsim_ros.cli", "demo", "--duration", str(duration_s), "--out", str(out),
-         "--domain", str(20 + os.getpid() % 40), "--no-report", *extra],
+         "--domain", str(20 + os.getpid() % 40), "--no-report", "--no-control", *extra],
         capture_output=True, text=True, timeout=900, env=env, check=False,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
+    return out / "1-no-control"
 
 
 @pytest.fixture(scope="module")
@@ -43,15 +46,13 @@ def crossings() -> dict[tuple[str, int], float]:
 
 
 def test_resonance_flagged_where_the_physics_says(tmp_path: Path, crossings: dict[tuple[str, int], float]) -> None:
-    _demo(tmp_path / "sway", 68.0)  # the up trip: 2 s start delay + 62.2 s
-    eps = [e for e in collect_episodes(tmp_path / "sway") if e["name"].startswith("resonance_monitor")]
+    bag = _demo(tmp_path / "sway", 68.0)  # the up trip: 1 s start delay + 62.2 s
+    eps = read_findings(bag).resonance
     assert eps, "no resonance episode at all"
 
     def flagged(rope: str, height_m: float, band_m: float = 12.0) -> bool:
         return any(
-            e["name"] == f"resonance_monitor: {rope}/in_plane"
-            and e["level"] == 2
-            and abs(e["car_m"] - height_m) < band_m
+            e.rope == rope and e.plane == "in_plane" and e.level == 2 and abs(e.car_m - height_m) < band_m
             for e in eps
         )
 
@@ -59,11 +60,11 @@ def test_resonance_flagged_where_the_physics_says(tmp_path: Path, crossings: dic
         assert crossings[(section, mode)] == pytest.approx(h, abs=1.0)  # the map itself
         assert flagged(section, crossings[(section, mode)]), (
             f"{section} mode {mode}: no ERROR near {crossings[(section, mode)]:.1f} m; episodes: "
-            + "; ".join(f"{e['name']} {e['level']} at {e['car_m']:.0f} m" for e in eps)
+            + "; ".join(f"{e.rope}/{e.plane} {e.level} at {e.car_m:.0f} m" for e in eps)
         )
 
 
 def test_building_at_rest_raises_nothing(tmp_path: Path) -> None:
-    _demo(tmp_path / "calm", 30.0, "--no-sway")
-    eps = collect_episodes(tmp_path / "calm")
-    assert eps == [], [f"{e['name']} {e['level']} at {e['t0']:.1f} s: {e['detail']}" for e in eps]
+    f = read_findings(_demo(tmp_path / "calm", 30.0, "--no-sway"))
+    assert f.impact == [] and f.resonance == [], f.text()
+    assert f.monitored, "the impact monitor reported nothing"

@@ -1,13 +1,20 @@
-"""``liftsim demo``: the whole twin graph on sim time, recorded, summarised and plotted.
+"""``liftsim demo``: the risk, the mitigation and what it cost, on the whole twin graph.
 
-The thesis high-rise case (embedded default) with its harmonic building sway;
-the drive runs a round trip bottom–top–bottom at 4 m/s. Nodes: building_sway,
-drive_profile, twin, resonance_monitor, impact_monitor, ride_quality_monitor,
-plus the recorder, in one process on one executor, on an isolated DDS domain
-(localhost only). A lock-step clock drives sim time as fast as the graph
-computes. Afterwards the bag is read back: the monitors' findings (which
-ropes, where, when, how close to the walls) are printed and the report plots
-are written into the bag folder.
+The thesis high-rise case (embedded default) with its harmonic building sway (stated
+against typical comfort limits; ``--sway-scale`` reruns at a fraction). The drive
+runs a round trip bottom–top–bottom at 4 m/s, twice on the same sway: first without
+a controller, then with ``sway_operation`` in the loop (it lowers the speed limit or
+parks the car when the monitors say so). Nodes: building_sway, drive_profile, twin,
+resonance_monitor, impact_monitor, ride_quality_monitor (+ sway_operation in the
+second run), plus the recorder (a real DDS subscriber), in one process on one
+executor, on an isolated DDS domain (localhost only). A lock-step clock drives
+every node's clock in process, as fast as the graph computes.
+
+Output (``--out``, default ``bags/demo-<stamp>/``): one bag per run
+(``1-no-control/``, ``2-sway-operation/``), ``report/index.html`` (verdicts, the
+comparison table, every plot of both runs). The console prints the sway, each run's
+speed, the findings of both runs (:mod:`liftsim_ros.batch.findings`) and the
+comparison table.
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ import argparse
 import os
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +46,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"DDS domain, 0..{DOMAIN_ID_MAX} (default: 100 + pid %% 100)")
     p.add_argument("--no-report", action="store_true", help="skip the report plots")
     p.add_argument("--no-sway", action="store_true", help="building at rest (sway amplitudes 0): a control run")
+    p.add_argument("--sway-scale", type=bounded_float(0.0, 1.0, unit=""), default=1.0,
+                   help="the case's sway amplitudes times this fraction, in [0, 1] (default 1: the design case)")
+    p.add_argument("--no-control", action="store_true",
+                   help="one run only, without sway_operation (no before/after comparison)")
     add_view_arguments(p, record=False)
 
 
@@ -51,11 +63,9 @@ def config_dir() -> Path:
 
 def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    from liftsim_ros.batch.progress import ProgressBar
+    from liftsim_ros.batch.findings import comparison_rows, format_table, read_findings
+    from liftsim_ros.batch.sway_note import sway_statement
     from liftsim_ros.errors import ConfigError
-    from liftsim_ros.nodes import ros_env  # noqa: F401  (AMENT_PREFIX_PATH before rclpy)
-    from liftsim_ros.nodes.graph import Graph, LockstepClock
-    from liftsim_ros.nodes.recorder import Recorder
     from liftsim_ros.physics.config import default_case_path, load_lift_case
     from liftsim_ros.physics.kinematics import DriveLimits, TripSequence
 
@@ -63,24 +73,26 @@ def run(args: argparse.Namespace) -> int:
     case = load_lift_case(case_path)
     if not args.speed > 0.0:
         raise ConfigError("--speed", args.speed, "must be > 0 m/s")
+    scale = 0.0 if args.no_sway else float(args.sway_scale)
+    if scale != 1.0 and case.scenario.sway.kind != "harmonic":
+        rule = f"needs a harmonic case sway (this one is {case.scenario.sway.kind})"
+        raise ConfigError("--sway-scale", args.sway_scale, rule)
     drive = case.scenario.drive
     travel = case.installation.geometry.travel_m
     seq = TripSequence.round_trip(
         0.0, travel, DriveLimits(args.speed, drive.a_max_m_s2, drive.j_max_m_s3), dwell_s=DWELL_S, t0_s=START_S
     )
-    t_end = args.duration if args.duration is not None else seq.t_end_s + TAIL_S
+    nominal_s = seq.t_end_s + TAIL_S
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = Path(args.out or f"bags/demo-{stamp}")
     if out.exists():
         raise ConfigError("--out", str(out), "already exists; choose a new bag directory")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    cfg = config_dir()
-    files = [str(cfg / f"{n}.yaml") for n in NODES if (cfg / f"{n}.yaml").is_file()]
+    out.mkdir(parents=True)
+    sp = case.scenario.sway
+    scaled = {"amp_in_plane_m": scale * sp.in_plane.amplitude_m}
+    scaled["amp_out_of_plane_m"] = scale * sp.out_of_plane.amplitude_m
     params: dict[str, dict[str, Any]] = {
-        "building_sway": {
-            "case": case_path,
-            **({"amp_in_plane_m": 0.0, "amp_out_of_plane_m": 0.0} if args.no_sway else {}),
-        },
+        "building_sway": {"case": case_path, **(scaled if scale != 1.0 else {})},
         "drive_profile": {
             "case": case_path,
             "trips": [travel, 0.0],
@@ -91,128 +103,122 @@ def run(args: argparse.Namespace) -> int:
         "twin": {"case": case_path},
         "resonance_monitor": {"case": case_path},
         "impact_monitor": {"clearances_file": case_path},
+        "sway_operation": {"case": case_path, "normal_speed_m_s": float(args.speed)},
         **view_params(args, case_path),
     }
     domain = args.domain if args.domain is not None else 100 + os.getpid() % 100
+    runs = [RUNS[0]] if args.no_control else list(RUNS)
     print(
-        f"demo: {case.installation.name}, round trip 0 -> {travel:g} -> 0 m at {args.speed:g} m/s, "
-        f"{t_end:.0f} s of sim time on DDS domain {domain}; recording to {out}",
-        file=sys.stderr,
+        f"demo: {case.installation.name}, round trip 0 -> {travel:g} -> 0 m at {args.speed:g} m/s "
+        f"({nominal_s:.0f} s of sim time), {'once' if len(runs) == 1 else 'twice: without, then with sway_operation'}"
+        f", on DDS domain {domain}; recording to {out}"
     )
+    print("\n".join(sway_statement(case, scale)))
+    if args.no_sway:
+        print("  (--no-sway: the building is at rest, a control run)")
+    results = []
+    for k, (label, sub, control) in enumerate(runs):
+        res = run_graph(
+            out / sub, params, control, (domain + k) % (DOMAIN_ID_MAX + 1),
+            args.duration if args.duration is not None else nominal_s,
+            until_trip_done=control and args.duration is None, label=f"run {k + 1}/{len(runs)}",
+            extra_nodes=tuple(view_nodes(args)), case_path=case_path,
+        )  # fmt: skip
+        results.append((label, out / sub, res))
+        print(
+            f"run {k + 1}/{len(runs)} ({label}): {res.sim_s:.1f} s simulated in {res.wall_s:.1f} s wall "
+            f"({res.sim_s / res.wall_s:.2f}x real time, graph set-up {res.setup_s:.1f} s)"
+        )
+    sim = sum(r.sim_s for _, _, r in results)
+    wall = sum(r.wall_s + r.setup_s for _, _, r in results)
+    print(f"demo: {sim:.1f} s simulated in {wall:.1f} s wall in all ({sim / wall:.2f}x real time)")
+    found = [(label, bag, read_findings(bag)) for label, bag, _ in results]
+    for k, (label, _, f) in enumerate(found):
+        print(f"\n=== run {k + 1}: {label} ===")
+        print(f.text())
+    table = comparison_rows([(label, f.summary()) for label, _, f in found])
+    if len(found) > 1:
+        print("\n=== before and after: what sway_operation changed on the same sway ===")
+        print(format_table(table))
+    if not args.no_report:
+        from liftsim_ros.batch.report_html import write_index
+
+        index = write_index(out, found, table, sway_statement(case, scale), case.installation.clearances)
+        print(f"\nreport: {index}")
+    print(f"bags: {', '.join(str(b) for _, b, _ in results)}")
+    return 0
+
+
+#: (label, bag sub-directory, sway_operation in the loop)
+RUNS = (("without control", "1-no-control", False), ("with sway_operation", "2-sway-operation", True))
+
+
+@dataclass
+class RunResult:
+    sim_s: float
+    wall_s: float  # stepping the clock
+    setup_s: float  # creating the graph, finishing the bag
+
+
+def run_graph(
+    bag: Path,
+    params: dict[str, dict[str, Any]],
+    control: bool,
+    domain: int,
+    t_end_s: float,
+    until_trip_done: bool = False,
+    label: str = "demo",
+    extra_nodes: tuple[str, ...] = (),
+    case_path: str = "",
+) -> RunResult:
+    """One lock-step run of the graph into ``bag``; with ``until_trip_done`` it goes on past ``t_end_s``
+    until the drive's plan is over (+ the tail), at most ``MAX_STRETCH`` x ``t_end_s``."""
+    from liftsim_ros.batch.progress import ProgressBar
+    from liftsim_ros.nodes import ros_env  # noqa: F401  (AMENT_PREFIX_PATH before rclpy)
+    from liftsim_ros.nodes.graph import Graph, LockstepClock
+    from liftsim_ros.nodes.recorder import Recorder
+
+    nodes = NODES + (("sway_operation",) if control else ()) + extra_nodes
+    cfg = config_dir()
+    files = [str(cfg / f"{n}.yaml") for n in nodes if (cfg / f"{n}.yaml").is_file()]
     wall0 = time.monotonic()
-    bar = ProgressBar(t_end, label="demo")
-    rec_overrides = _sim_time() + recorder_case(case_path)  # the recorder's /tf heights come from the case
-    with Graph((*NODES, *view_nodes(args)), use_sim_time=True, params=params, param_files=files, domain_id=domain) as g:
-        rec = Recorder(output=str(out), context=g.context, parameter_overrides=rec_overrides)
+    bar = ProgressBar(t_end_s, label=label)
+    with Graph(
+        nodes, use_sim_time=True, params={n: params[n] for n in nodes if n in params}, param_files=files,
+        domain_id=domain, parameter_services=False, background=False,
+    ) as g:  # fmt: skip
+        rec = Recorder(
+            output=str(bag), context=g.context, parameter_overrides=_sim_time() + recorder_case(case_path),
+            start_parameter_services=False,
+        )
         g.add_node(rec)
-        clock = LockstepClock(g, dt_s=0.01)
+        clock = LockstepClock(g, dt_s=0.01, max_wait_s=MAX_WAIT_S)
+        setup = time.monotonic() - wall0
         try:
-            stats = clock.run_until(t_end, progress=bar.update)
+            stats = clock.run_until(t_end_s, progress=bar.update)
+            if until_trip_done:
+                planner = g["drive_profile"].planner  # type: ignore[attr-defined]
+                cap = MAX_STRETCH * t_end_s
+                while clock.t_s < cap:
+                    done_s = float(planner.plan.t_end_s) + TAIL_S
+                    if clock.t_s >= done_s - 1e-9:
+                        break
+                    bar.t_end_s = min(cap, max(done_s, clock.t_s + 1.0))
+                    stats = clock.run_until(min(cap, clock.t_s + 1.0), progress=bar.update)
         finally:
             bar.close()
+            t_fin = time.monotonic()
             rec.finish()
             clock.close()
-    wall = time.monotonic() - wall0
-    print(f"demo: {stats.sim_s:.1f} s simulated in {wall:.1f} s wall ({stats.sim_s / wall:.1f}x real time)")
-    print(findings(out))
-    if not args.no_report:
-        from liftsim_ros.batch.report import make_report
+    setup += time.monotonic() - t_fin
+    return RunResult(stats.sim_s, stats.wall_s, setup)
 
-        rep = make_report(out, out / "report")
-        print(f"report plots: {out / 'report'}")
-        del rep
-    print(f"bag: {out}")
-    return 0
+
+MAX_STRETCH = 4.0  # a controlled run may take up to 4x the nominal round trip (slowed or parked car)
+MAX_WAIT_S = 600.0  # a lock-step step may wait this long (wall s) for the twin's trip forecast on a loaded machine
 
 
 def _sim_time() -> list[Any]:
     from rclpy.parameter import Parameter
 
     return [Parameter("use_sim_time", value=True)]
-
-
-def findings(bag: Path) -> str:
-    """The monitors' WARN/ERROR episodes from the recorded /diagnostics, as a table."""
-    episodes = collect_episodes(bag)
-    names = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
-    if not episodes:
-        return "monitor findings: every rope stayed clear of resonance and of the walls (all OK)"
-    rows = [f"{'monitor: rope':<40} {'level':<6} {'from s':>7} {'to s':>7} {'worst s':>7} {'car m':>6}  at the worst"]
-    for ep in episodes:
-        rows.append(
-            f"{ep['name']:<40} {names[ep['level']]:<6} {ep['t0']:7.1f} {ep['t1']:7.1f} {ep['t_worst']:7.1f} "
-            f"{ep['car_m']:6.1f}  {ep['detail']}"
-        )
-    return f"monitor findings ({len(episodes)} WARN/ERROR episodes):\n" + "\n".join(rows)
-
-
-def collect_episodes(bag: Path) -> list[dict[str, Any]]:
-    """WARN/ERROR episodes of the resonance and impact monitors in a bag, sorted by monitor and time.
-
-    Each: name (``<monitor>: <rope>``), level (worst), t0/t1 (s), t_worst and
-    car_m (car height then), detail (the status message and key-values at the worst).
-    """
-    from liftsim_ros.io import BagReader
-    from liftsim_ros.io.cdr import deserialize
-
-    reader = BagReader(bag)
-    heights: list[tuple[float, float]] = []
-    episodes: dict[str, dict[str, Any]] = {}
-    open_: dict[str, dict[str, Any]] = {}
-    for msg in reader.messages(topics=["/diagnostics", "/drive/state"]):
-        t = msg.log_time_ns * 1e-9
-        obj = deserialize(msg.data, msg.type_name)
-        if msg.topic == "/drive/state":
-            if obj.points:
-                heights.append((t, float(obj.points[0].positions[0])))
-            continue
-        for st in obj.status:
-            if not (st.name.startswith("resonance_monitor: ") or st.name.startswith("impact_monitor: ")):
-                continue
-            level = int.from_bytes(st.level, "little") if isinstance(st.level, bytes) else int(st.level)
-            kv = {k.key: k.value for k in st.values}
-            cur = open_.get(st.name)
-            if level in (1, 2):
-                if cur is None:
-                    cur = {
-                        "name": st.name,
-                        "t0": t,
-                        "t1": t,
-                        "level": level,
-                        "msg": st.message,
-                        "kv": kv,
-                        "worst": float("inf"),
-                        "t_worst": t,
-                    }
-                    open_[st.name] = cur
-                    episodes.setdefault(st.name, {"count": 0, "items": []})["items"].append(cur)
-                cur["t1"] = t
-                cur["level"] = max(cur["level"], level)
-                try:  # impact: smallest margin; resonance: smallest detuning
-                    badness = float(kv.get("margin_m", kv.get("detuning", "inf")))
-                except ValueError:
-                    badness = float("inf")
-                if badness < cur["worst"]:
-                    cur["worst"], cur["kv"], cur["msg"], cur["t_worst"] = badness, kv, st.message, t
-            elif cur is not None:
-                open_.pop(st.name)
-
-    def height_at(t: float) -> float:
-        best = min(heights, key=lambda p: abs(p[0] - t)) if heights else (t, float("nan"))
-        return best[1]
-
-    out = []
-    for name in sorted(episodes):
-        for ep in episodes[name]["items"]:
-            kv = ep["kv"]
-            if name.startswith("impact"):
-                detail = (
-                    f"{ep['msg']}; closest {kv.get('displacement_m', '?')} m vs clearance "
-                    f"{kv.get('clearance_m', '?')} m ({kv.get('direction', '')}) at z {kv.get('worst_z_m', '?')} m"
-                )
-            else:
-                detail = ep["msg"]
-                if "rope_freq_hz" in kv:
-                    detail += f" (rope {kv['rope_freq_hz']} Hz, sway {kv.get('sway_freq_hz', '?')} Hz)"
-            out.append({**ep, "car_m": height_at(ep["t_worst"]), "detail": detail})
-    return out
