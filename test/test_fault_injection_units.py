@@ -176,3 +176,28 @@ def test_recovery_policy_good_state_then_rest():
     assert r.values()["restarts_from_rest"] == 1 and r.values()["solver_failures"] == 2
     r.failed(6.0, "x")
     assert r.restart_from(20.0) == ("rest", None)
+
+
+def test_monitor_parent_status_is_the_worst_of_its_children():
+    """impact_monitor's own status (the parent of its per-rope statuses) is no longer OK beside an ERROR rope."""
+    from liftsim_ros.io import messages as m
+    from liftsim_ros.outputs.monitors import ImpactStation
+    from liftsim_ros.physics.config import default_case_path, load_lift_case
+
+    case = load_lift_case(str(default_case_path()))
+    st = ImpactStation(case.installation.clearances)
+
+    def parent_after(worst_m: float) -> tuple[int, str, list[int]]:
+        w = np.full((2, 4), worst_m)
+        msg = m.envelope_msg(10**9, w, np.full((2, 4), 100.0), w, np.full(4, worst_m))
+        st.on_envelope(10**9, list(msg.name), list(msg.position))
+        arr = next(o for o in st.publish(10**9) if o[0] == "/diagnostics")[2]
+        parent = next(s for s in arr.status if s.name == "impact_monitor")
+        children = [m.level_of(s) for s in arr.status if s.name.startswith("impact_monitor: ")]
+        return m.level_of(parent), parent.message, children
+
+    level, _, children = parent_after(0.0)
+    assert level == OK and set(children) == {OK}
+    level, message, children = parent_after(5.0)  # every rope far beyond its clearance
+    assert ERROR in children and level == worst_level(children) == ERROR
+    assert message.startswith("ERROR in ")

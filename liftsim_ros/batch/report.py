@@ -331,13 +331,16 @@ def plot_frequencies(
 
 
 def _merge_levels(series: list[list[tuple[float, int]]]) -> list[tuple[float, int]]:
-    """The worst of several level step series at every time any of them reports."""
+    """The worst of several level step series at every time any of them reports (the
+    diagnostic_aggregator parent rule: :func:`~liftsim_ros.monitors.twin_health.worst_level`)."""
+    from liftsim_ros.monitors.twin_health import worst_level
+
     events = sorted((t, k, lv) for k, pts in enumerate(series) for t, lv in pts)
     now = [0] * len(series)
     out: list[tuple[float, int]] = []
     for t, k, lv in events:
         now[k] = lv
-        worst = max(now)
+        worst = worst_level(now)
         if out and out[-1][0] == t:
             out[-1] = (t, worst)
         else:

@@ -22,7 +22,7 @@ from typing import Any, ClassVar
 
 from liftsim_ros.errors import ConfigError
 from liftsim_ros.io import messages as m
-from liftsim_ros.levels import ERROR, OK, STALE, WARN
+from liftsim_ros.levels import ERROR, LEVEL_NAMES, OK, STALE, WARN
 from liftsim_ros.monitors import impact as im
 from liftsim_ros.monitors import resonance as rz
 from liftsim_ros.monitors import sway_operation as so
@@ -41,6 +41,19 @@ def _params(defaults: Mapping[str, Any], params: Mapping[str, Any] | None) -> di
             raise ConfigError(k, v, f"unknown parameter; known: {sorted(defaults)}")
         p[k] = v
     return p
+
+
+def _parent(own_level: int, own_msg: str, children: list[tuple[str, int]]) -> tuple[int, str]:
+    """A monitor's own status raised to the worst of its children's (diagnostic_aggregator's parent
+    rule, :func:`liftsim_ros.monitors.twin_health.worst_level`), naming the children at that level."""
+    from liftsim_ros.monitors.twin_health import worst_level
+
+    level = worst_level([own_level, *(lv for _, lv in children)])
+    if level == own_level:
+        return own_level, own_msg
+    worst = [name for name, lv in children if lv == level] or [name for name, _ in children]
+    names = ", ".join(worst[:4]) + (f" and {len(worst) - 4} more" if len(worst) > 4 else "")
+    return level, f"{LEVEL_NAMES[level]} in {names}" + ("" if own_msg == "ok" else f"; {own_msg}")
 
 
 class Station:
@@ -185,6 +198,8 @@ class ResonanceStation(Station):
         level, msg = (STALE, "no rope frequencies") if stale else (OK, "ok")
         if self.last_rejected:
             level, msg = WARN, "last frequencies message rejected"
+        if not stale and self.statuses:  # the parent is the worst of its children (diagnostic_aggregator)
+            level, msg = _parent(level, msg, [(f"{sec}/{pl}", lv) for sec, pl, lv in levels])
         statuses.append(m.diagnostic_status(name, level, msg, {
             "frequencies_received": self.received, "messages_rejected": self.rejected,
             "last_rejection": self.last_rejection, "sway_valid": str(sway.valid).lower(),
@@ -264,6 +279,8 @@ class ImpactStation(Station):
         level, msg = (STALE, "no rope envelope") if stale else (OK, "ok")
         if self.last_rejected:
             level, msg = WARN, "last envelope message rejected"
+        if not stale and self.statuses:  # the parent is the worst of its children (diagnostic_aggregator)
+            level, msg = _parent(level, msg, [(st.section, st.level) for st in self.statuses])
         statuses.append(m.diagnostic_status(name, level, msg, {
             "sections": ",".join(self.monitor.sections), "contacts": self.monitor.total_contacts,
             "envelopes_received": self.envelopes, "forecasts_received": self.forecasts,
