@@ -358,6 +358,13 @@ def test_live_recording_reads_strictly_and_has_tf(tmp_path: Path):
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline and (rec.stats().written < 60 + 21 or sum(map(len, wire.values())) < 60):
             time.sleep(0.05)
+        # one more drive state once every sway sample is recorded: its /tf has the last sway
+        last = m.drive_state_msg(1_200_000_000, (40.0, 0.0, 0.0, 0.0))
+        pubs["/drive/state"].publish(last)
+        sent["/drive/state"].append(last)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and (rec.stats().written < 60 + 21 + 2 or sum(map(len, wire.values())) < 61):
+            time.sleep(0.05)
     finally:
         executor.remove_node(rec)
         rec.finish()
@@ -370,11 +377,14 @@ def test_live_recording_reads_strictly_and_has_tf(tmp_path: Path):
     for t in topics:
         assert wire[t] == [serialize(x) for x in sent[t]], t  # our encoding is the wire's
     msgs = _strict_read_everything(out)
-    assert len(msgs["/drive/state"]) == 20 and len(msgs["/tf"]) == 20 and len(msgs["/tf_static"]) == 1
+    assert len(msgs["/drive/state"]) == 21 and len(msgs["/tf"]) == 21 and len(msgs["/tf_static"]) == 1
     car = [tf.transforms[0].transform.translation.z for tf in msgs["/tf"]]
-    assert car == [2.0 * k for k in range(20)]
+    assert car == [2.0 * k for k in range(20)] + [40.0]
+    # the machine room follows the latest sway sample the recorder has seen (DDS gives no order
+    # across topics, so a drive state may arrive before the sway sample published just before it)
     sway_x = [tf.transforms[2].transform.translation.x for tf in msgs["/tf"]]
-    assert sway_x == [0.01 * k for k in range(20)]  # each drive state after its sway sample
+    assert set(sway_x) <= {0.01 * k for k in range(20)} and sway_x == sorted(sway_x)
+    assert sway_x[-1] == 0.01 * 19
     with BagReader(out) as reader:
         counts = {name: t.message_count for name, t in reader.topics.items()}
     _check_rosbag2_metadata(out, counts)
