@@ -395,4 +395,6 @@ def test_liftsim_replay_command(node: Node, play_bag: Any, capsys: pytest.Captur
     assert wait_for(lambda: len(sink.on("/play/b")) >= 9, 3.0)
     assert sink.on("/play/b") == [d for t, d, _ in items if t == "/play/b"]
     assert "9 messages on /play/b (finished" in capsys.readouterr().err
-    assert cli.main(["replay", str(path.parent / "missing")]) == 1
+    with pytest.raises(SystemExit) as exc:  # a usage error (argparse, exit 2): the bag argument names nothing
+        cli.main(["replay", str(path.parent / "missing")])
+    assert exc.value.code == 2
