@@ -137,7 +137,9 @@ def test_simulate_refuses_an_existing_bag_and_a_bad_config(
     sim_bag: tuple[Path, Path, str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path, case, _ = sim_bag
-    assert main(["simulate", str(case), "--out", str(path), "--quiet"]) == 1
+    with pytest.raises(SystemExit) as exc:  # a usage error (argparse, exit 2): bags are never overwritten
+        main(["simulate", str(case), "--out", str(path), "--quiet"])
+    assert exc.value.code == 2
     assert "already exists" in capsys.readouterr().err
     bad = _write_case(tmp_path / "bad.yaml", {"installation.masses.car_kg": -5.0})
     assert main(["simulate", str(bad), "--out", str(tmp_path / "x"), "--quiet"]) == 1
