@@ -15,6 +15,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from liftsim_ros.io import messages as m
+from liftsim_ros.levels import STALE
+from liftsim_ros.monitors.ride_quality_live import TripResult
 from liftsim_ros.outputs.monitors import (
     ImpactStation,
     ResonanceStation,
@@ -53,6 +55,10 @@ class MonitorBus:
 
     def __init__(self, case: LiftCase, emit: Emit, options: MonitorOptions | None = None):
         self.emit = emit
+        #: worst level per monitor status name (``/diagnostics`` of the stations) so far
+        self.worst_levels: dict[str, int] = {}
+        #: the ride-quality results of the trips closed so far
+        self.trips: list[TripResult] = []
         opts = options or MonitorOptions()
         self.stations: list[Station] = []
         self._handlers: dict[str, list[Handler]] = {}
@@ -90,11 +96,23 @@ class MonitorBus:
     def periods_ns(self) -> list[int]:
         return sorted({s.period_ns for s in self.stations})
 
+    def _note(self, topic: str, msg: Any) -> None:
+        if topic == "/diagnostics":
+            for st in msg.status:  # STALE (no input yet) counts only while nothing else was seen
+                lv, old = m.level_of(st), self.worst_levels.get(st.name)
+                if old is None or old == STALE or (lv != STALE and lv > old):
+                    self.worst_levels[st.name] = lv
+        elif topic == "/twin/ride_quality":
+            for st in self.stations:
+                if isinstance(st, RideQualityStation) and st.last is not None and st.last not in self.trips:
+                    self.trips.append(st.last)
+
     def publish(self, topic: str, t_ns: int, msg: Any) -> None:
         """Emit a message and hand it to every station listening to its topic (their outputs likewise)."""
         self.emit(topic, t_ns, msg)
         for handler in self._handlers.get(topic, ()):
             for out in handler(t_ns, msg):
+                self._note(out[0], out[2])
                 self.publish(*out)
 
     def route_raw(self, msg: Any) -> None:
@@ -108,6 +126,7 @@ class MonitorBus:
         obj = deserialize(msg.data, msg.type_name)
         for handler in handlers:
             for out in handler(msg.log_time_ns, obj):
+                self._note(out[0], out[2])
                 self.publish(*out)
 
     def tick(self, t_ns: int) -> None:
@@ -115,6 +134,7 @@ class MonitorBus:
         for st in self.stations:
             if t_ns % st.period_ns == 0:
                 for out in st.publish(t_ns):
+                    self._note(out[0], out[2])
                     self.publish(*out)
 
 

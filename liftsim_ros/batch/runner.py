@@ -42,6 +42,8 @@ from liftsim_ros.batch.bus import MonitorBus, MonitorOptions
 from liftsim_ros.contract import PLANES, SECTIONS
 from liftsim_ros.errors import ConfigError, SimulationError
 from liftsim_ros.io import messages as m
+from liftsim_ros.levels import ERROR, LEVEL_NAMES, WARN
+from liftsim_ros.monitors.ride_quality_live import TripResult
 from liftsim_ros.monitors.sway_estimate import SwayEstimator
 from liftsim_ros.outputs.twin import (
     TwinHealth,
@@ -53,6 +55,7 @@ from liftsim_ros.outputs.twin import (
 )
 from liftsim_ros.physics.config import LiftCase
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip, Stationary, TripSequence
+from liftsim_ros.physics.ride_quality import format_table
 from liftsim_ros.physics.sway import HarmonicSway, SampledSway, StochasticSway, SwaySource
 from liftsim_ros.physics.twin_core import ForecastResult, PlanProfile, Profile, TwinCore, plan_crossings
 
@@ -146,6 +149,10 @@ class BatchSummary:
     counts: dict[str, int]
     sway_hz: tuple[float, float]
     out: str = ""
+    #: the monitors' worst level per /diagnostics status name over the run
+    monitor_levels: dict[str, int] = field(default_factory=dict)
+    #: ISO 18738-1 results of the trips the ride-quality monitor closed
+    trips: list[TripResult] = field(default_factory=list)
 
     @property
     def rtf(self) -> float:
@@ -182,6 +189,17 @@ class BatchSummary:
             lines.append(f"  t {t:7.2f} s  car {h:6.1f} m  {sec:<9} {plane:<13} mode {mode}  {kind}")
         if len(passed) > 24:
             lines.append(f"  ... {len(passed) - 24} more")
+        bad = {n: lv for n, lv in self.monitor_levels.items() if lv in (WARN, ERROR)}
+        lines += ["", f"monitors: {len(self.monitor_levels)} statuses, {len(bad)} reached WARN or ERROR"]
+        for name, lv in sorted(bad.items()):
+            lines.append(f"  {name:<44} {LEVEL_NAMES[lv]}")
+        for k, trip in enumerate(self.trips):
+            lines += ["", f"trip {k + 1}: {trip.start_m:.1f} -> {trip.end_m:.1f} m, t {trip.t_start_s:.2f} .. "
+                      f"{trip.t_end_s:.2f} s, car vibration at {trip.input_rate_hz:.0f} Hz"]  # fmt: skip
+            if trip.figures is not None:
+                lines.append(format_table(trip.figures))
+            if trip.note:
+                lines.append(f"  ({trip.note})")
         lines += ["", "messages: " + ", ".join(f"{t} {n}" for t, n in sorted(self.counts.items()))]
         if self.out:
             lines.append(f"bag: {self.out}")
@@ -437,6 +455,8 @@ def simulate(
         twin.last_forecast,
         {},
         sway.dominant_freq_hz,
+        monitor_levels=bus.worst_levels,
+        trips=bus.trips,
     )
 
 
@@ -574,6 +594,8 @@ def resimulate(
         twin.last_forecast,
         {},
         sway.dominant_freq_hz,
+        monitor_levels=bus.worst_levels,
+        trips=bus.trips,
     )
 
 

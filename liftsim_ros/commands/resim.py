@@ -12,7 +12,16 @@ import argparse
 import sys
 
 from liftsim_ros.commands.argtypes import existing_path, new_path
-from liftsim_ros.commands.simulate import DURATION, MAX_DURATION_S, MAX_MODES, MAX_RATE_HZ, MODES, RATE
+from liftsim_ros.commands.simulate import (
+    DURATION,
+    MAX_DURATION_S,
+    MAX_MODES,
+    MAX_RATE_HZ,
+    MODES,
+    RATE,
+    add_monitor_arguments,
+    monitor_options,
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -34,6 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rate", type=RATE, default=100.0, help=f"twin output rate, 1..{MAX_RATE_HZ:g} Hz (default 100)")
     p.add_argument("--no-forecast", action="store_true", help="do not forecast the recorded plans")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_monitor_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -50,8 +60,8 @@ def run(args: argparse.Namespace) -> int:
         default_out,
         load_case_with_modes,
     )
-    from liftsim_ros.nodes.messages import NS_PER_S
     from liftsim_ros.physics.config import LiftCase, default_case_path
+    from liftsim_ros.timeunits import NS_PER_S
 
     out = args.out or default_out("resim")
     check_out(out)
@@ -71,7 +81,8 @@ def run(args: argparse.Namespace) -> int:
         if bagio.KEY_CASE_YAML in rec.custom_data
         else "embedded"
     )
-    opts = BatchOptions(duration_s=args.duration, rate_hz=args.rate, forecast=not args.no_forecast)
+    opts = BatchOptions(duration_s=args.duration, rate_hz=args.rate, forecast=not args.no_forecast,
+                        monitors=monitor_options(args))  # fmt: skip
     t_end = rec.end_ns / NS_PER_S if args.duration is None else min(args.duration, rec.end_ns / NS_PER_S)
     check_frames(t_end, args.rate)
     bar = ProgressBar(t_end, "resim", stream=None if args.quiet else sys.stderr)

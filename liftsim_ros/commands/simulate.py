@@ -11,8 +11,12 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from liftsim_ros.commands.argtypes import bounded_float, bounded_int, existing_path, new_path
+
+if TYPE_CHECKING:
+    from liftsim_ros.batch.bus import MonitorOptions
 
 #: longest batch run, sim s, and highest output rate, Hz: the bounds that keep a command finite
 MAX_DURATION_S = 3600.0
@@ -57,6 +61,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--no-forecast", action="store_true", help="do not run the forecast on the plan")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_monitor_arguments(p)
     g = p.add_argument_group("vertical-model trip (config with vertical_model)")
     g.add_argument("--speed", type=bounded_float(MIN_DRIVE, 25.0, unit="m/s"), default=1.0,
                    help=f"rated speed, {MIN_DRIVE:g}..25 m/s (default 1.0)")
@@ -64,6 +69,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"acceleration limit, {MIN_DRIVE:g}..5 m/s^2 (default 0.8)")
     g.add_argument("--jerk", type=bounded_float(MIN_DRIVE, 20.0, unit="m/s^3"), default=1.0,
                    help=f"jerk limit, {MIN_DRIVE:g}..20 m/s^3 (default 1.0)")
+
+
+def add_monitor_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--no-monitors", action="store_true",
+                   help="do not run the resonance, impact and ride-quality monitors "
+                   "(no /twin/risk/*, /twin/ride_quality)")
+    p.add_argument("--sway-operation", action="store_true",
+                   help="also run the sway_operation controller prototype (its decisions go into the bag; they do "
+                   "not replan the batch run's drive)")  # fmt: skip
+
+
+def monitor_options(args: argparse.Namespace) -> MonitorOptions:
+    """The batch runner's monitor options from --no-monitors / --sway-operation."""
+    from liftsim_ros.batch.bus import MonitorOptions
+
+    on = not args.no_monitors
+    return MonitorOptions(resonance=on, impact=on, ride_quality=on, sway_operation=bool(args.sway_operation))
 
 
 def default_out(prefix: str) -> str:
@@ -139,7 +161,8 @@ def run(args: argparse.Namespace) -> int:
         return run_vertical(args, path, out)
     case = load_case_with_modes(path, args.modes)
     assert isinstance(case, LiftCase)
-    opts = BatchOptions(duration_s=args.duration, rate_hz=args.rate or 100.0, forecast=not args.no_forecast)
+    opts = BatchOptions(duration_s=args.duration, rate_hz=args.rate or 100.0, forecast=not args.no_forecast,
+                        monitors=monitor_options(args))  # fmt: skip
     duration = run_duration_s(case, opts, case_plan(case, opts.start_delay_s))
     check_frames(duration, opts.rate_hz)
     bar = ProgressBar(duration, "simulate", stream=None if args.quiet else sys.stderr)
