@@ -53,6 +53,10 @@ BAD_ARGUMENTS = [
     (["demo", "--domain", "x"], "--domain"),
     (["replay", ".", "--rate", "0"], "--rate"),
     (["replay", ".", "--clock", "-5"], "--clock"),
+    (["replay", ".", "--topics", "drive/state"], "--topics"),  # not fully qualified
+    (["replay", ".", "--topics", "/a//b"], "--topics"),
+    (["report", ".", "--out", "/proc/x"], "--out"),
+    (["run", "--params-dir", "/no/such/dir"], "--params-dir"),
     (["bench", "--modes", "2,x"], "--modes"),
     (["bench", "--duration", "nan"], "--duration"),
 ]
@@ -93,6 +97,21 @@ def test_float_list_rules() -> None:
     for bad in ("", ",", "1,2,3,4", "1,abc", "1,1e9", "nan"):
         with pytest.raises(argparse.ArgumentTypeError):
             t(bad)
+
+
+def test_topic_and_dir_rules(tmp_path: Path) -> None:
+    assert argtypes.topic_name("/drive/state") == "/drive/state"
+    for bad in ("", "/", "drive", "/a/", "/a//b", "/1a", "/a b", "/" + "a" * 300):
+        with pytest.raises(argparse.ArgumentTypeError):
+            argtypes.topic_name(bad)
+    assert argtypes.output_dir(str(tmp_path)) == str(tmp_path)
+    assert argtypes.output_dir(str(tmp_path / "new" / "dir")) == str(tmp_path / "new" / "dir")
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(argparse.ArgumentTypeError, match="not a directory"):
+        argtypes.output_dir(str(tmp_path / "f"))
+    assert argtypes.existing_dir(str(tmp_path)) == str(tmp_path)
+    with pytest.raises(argparse.ArgumentTypeError, match="no such directory"):
+        argtypes.existing_dir(str(tmp_path / "f"))
 
 
 def test_new_path_rules(tmp_path: Path) -> None:

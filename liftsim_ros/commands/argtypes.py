@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
@@ -23,6 +24,8 @@ from typing import NoReturn
 MAX_LIST_ITEMS = 1000
 #: ROS 2 domain ids usable on Linux (the DDS port mapping ends at 232)
 DOMAIN_ID_MAX = 232
+#: a fully qualified ROS topic name: /tokens of letters, digits and underscores
+_TOPIC = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
 
 
 def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool, unit: str) -> str:
@@ -147,6 +150,34 @@ def _is_pseudo_fs(path: Path) -> bool:
     """/proc and /sys refuse new files even for root, whatever os.access says."""
     parts = path.resolve().parts
     return len(parts) > 1 and parts[1] in ("proc", "sys")
+
+
+def existing_dir(text: str) -> str:
+    """A directory that must exist."""
+    if not text or "\x00" in text or not Path(text).is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: no such directory")
+    return text
+
+
+def output_dir(text: str) -> str:
+    """A directory to write into: an existing writable directory, or one that can be created."""
+    if not text or "\x00" in text:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a non-empty path")
+    path = Path(text)
+    if path.exists():
+        if not path.is_dir():
+            raise argparse.ArgumentTypeError(f"{text}: exists and is not a directory")
+        if not os.access(path, os.W_OK | os.X_OK) or _is_pseudo_fs(path):
+            raise argparse.ArgumentTypeError(f"{text}: not writable")
+        return text
+    return _check_parent_writable(text, path)
+
+
+def topic_name(text: str) -> str:
+    """A fully qualified ROS topic name such as ``/drive/state``."""
+    if len(text) > 256 or not _TOPIC.fullmatch(text):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a fully qualified topic name like /drive/state")
+    return text
 
 
 def existing_path(text: str) -> str:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from liftsim_ros.commands.argtypes import bounded_float, existing_path
+from liftsim_ros.commands.argtypes import bounded_float, existing_path, topic_name
 
 NAME = "replay"
 HELP = "play a bag back onto the ROS graph"
@@ -24,7 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--start", type=bounded_float(0.0, 1e7, unit="s"), default=0.0, metavar="S",
                    help="start this many seconds into the bag")
     p.add_argument("--loop", action="store_true", help="play again from the start offset, until interrupted")
-    p.add_argument("--topics", nargs="+", default=[], metavar="TOPIC", help="only these topics (default all)")
+    p.add_argument("--topics", nargs="+", type=topic_name, default=[], metavar="TOPIC",
+                   help="only these topics (default all)")
     p.add_argument(
         "--clock",
         nargs="?",

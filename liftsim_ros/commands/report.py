@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import argparse
 
-from liftsim_ros.commands.argtypes import existing_path
+from liftsim_ros.commands.argtypes import existing_path, output_dir
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", type=existing_path, help="bag directory (or one .mcap file)")
-    p.add_argument("--out", default=None, help="directory for the PNGs (default <bag>/report)")
+    p.add_argument("--out", type=output_dir, default=None, help="directory for the PNGs (default <bag>/report)")
 
 
 def run(args: argparse.Namespace) -> int:

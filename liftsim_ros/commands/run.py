@@ -16,7 +16,14 @@ import importlib.util
 import time
 from pathlib import Path
 
-from liftsim_ros.commands.argtypes import DOMAIN_ID_MAX, bounded_float, bounded_int, existing_path, float_list
+from liftsim_ros.commands.argtypes import (
+    DOMAIN_ID_MAX,
+    bounded_float,
+    bounded_int,
+    existing_dir,
+    existing_path,
+    float_list,
+)
 from liftsim_ros.commands.live_options import add_view_arguments, start_recording, view_nodes, view_params
 
 NAME = "run"
@@ -48,7 +55,8 @@ def available(name: str) -> bool:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("config", nargs="?", default=None, type=existing_path,
                    help="installation YAML (default: the embedded thesis case)")
-    p.add_argument("--params-dir", default=str(default_params_dir()), help="directory of <node>.yaml ROS params files")
+    p.add_argument("--params-dir", type=existing_dir, default=str(default_params_dir()),
+                   help="directory of <node>.yaml ROS params files")
     p.add_argument("--duration", type=bounded_float(0.0, 1e7, unit="s"), default=0.0,
                    help="stop after this many seconds (0: until Ctrl-C)")
     p.add_argument("--sway-source", default="", choices=("", "harmonic", "stochastic", "live", "replay"),
