@@ -99,3 +99,13 @@ def test_forecast_decides_on_its_own_forecast_margin():
     m_stay = _margin(CTX, stay.worst_m)
     assert decision == (None if m_stay >= m else 4.0)
     assert no.forecasts == 2
+
+
+def test_floors_to_avoid_from_the_table_match_the_resonance_map():
+    from liftsim_ros.physics.modes import floors_to_avoid, resonance_map
+    from liftsim_ros.study.policies import _AvoidFloors
+
+    avoid = _AvoidFloors(CASE, 5.0, n_heights=60)
+    for f in ((0.2, 0.18), (0.3, 0.25)):
+        ref = floors_to_avoid(resonance_map(CASE, n_heights=60, sway_hz=f), tuple(CASE.installation.floors_m), 5.0)
+        assert avoid(f) == ref

@@ -192,25 +192,33 @@ def _nearest(floors: Sequence[float], pos_m: float) -> float:
 
 
 class _AvoidFloors:
-    """Floors to avoid for a sway frequency, from the resonance map; recomputed, as the
-    ``sway_operation`` node does, only when the frequency moves by more than ``tolerance``."""
+    """Floors to avoid for a sway frequency: within ``band_m`` of a primary or parametric crossing
+    (as :func:`~liftsim_ros.physics.modes.floors_to_avoid`), from the rope frequencies tabulated
+    once along the travel (``n_heights``), so a moving estimate costs no eigen-analysis."""
 
-    def __init__(self, case: LiftCase, band_m: float, n_heights: int = 60, tolerance: float = 0.02):
-        self.case, self.band_m, self.n_heights, self.tolerance = case, band_m, n_heights, tolerance
-        self._key: tuple[float, float] | None = None
-        self._floors: list[float] = []
-        self.maps = 0
+    def __init__(self, case: LiftCase, band_m: float, n_heights: int = 60):
+        from liftsim_ros.physics.modes import FrequencyAnalyser
+
+        an = FrequencyAnalyser(case)
+        self.floors = tuple(float(f) for f in case.installation.floors_m)
+        self.band_m = band_m
+        self.heights = np.linspace(0.0, case.installation.geometry.travel_m, n_heights)
+        self.table = np.array([an.section_hz(float(h), 0.0, an.n_modes) for h in self.heights])  # (n_h, 2, n_sec, N)
 
     def __call__(self, freq_hz: tuple[float, float]) -> list[float]:
-        from liftsim_ros.physics.modes import floors_to_avoid, resonance_map
+        from liftsim_ros.physics.modes import _crossings_of
 
-        old = self._key
-        if old is None or any(abs(a - b) > self.tolerance * b for a, b in zip(freq_hz, old, strict=True)):
-            key = (max(float(freq_hz[0]), 1e-3), max(float(freq_hz[1]), 1e-3))
-            rmap = resonance_map(self.case, n_heights=self.n_heights, sway_hz=key)
-            self._key, self._floors = key, floors_to_avoid(rmap, tuple(self.case.installation.floors_m), self.band_m)
-            self.maps += 1
-        return self._floors
+        risky: list[float] = []
+        for p in range(2):
+            f = float(freq_hz[p])
+            if not (math.isfinite(f) and f > 0):
+                continue
+            for i in range(self.table.shape[2]):
+                for k in range(self.table.shape[3]):
+                    curve = self.table[:, p, i, k]
+                    risky += [h for h, _ in _crossings_of(self.heights, curve, f)]
+                    risky += [h for h, _ in _crossings_of(self.heights, 2.0 * curve, f)]
+        return [fl for fl in self.floors if any(abs(fl - h) <= self.band_m for h in risky)]
 
 
 class SwayOperationPolicy(Policy):
