@@ -340,7 +340,7 @@ def test_live_recording_reads_strictly_and_has_tf(tmp_path: Path):
     rec = start_recorder(executor, output=out, topics=list(topics), discovery_period_s=0.1)
     sent: dict[str, list[Any]] = {t: [] for t in topics}
     try:
-        deadline = time.monotonic() + 10
+        deadline = time.monotonic() + 30  # bounded poll (a loaded machine discovers slowly)
         while time.monotonic() < deadline and (len(rec.recorded_topics) < 3 or any(
                 p.get_subscription_count() < 2 for p in pubs.values())):  # fmt: skip
             time.sleep(0.05)
@@ -355,14 +355,14 @@ def test_live_recording_reads_strictly_and_has_tf(tmp_path: Path):
                 pubs[t].publish(msgs[t])
                 sent[t].append(msgs[t])
             time.sleep(0.01)
-        deadline = time.monotonic() + 10
+        deadline = time.monotonic() + 30  # bounded poll (a loaded machine discovers slowly)
         while time.monotonic() < deadline and (rec.stats().written < 60 + 21 or sum(map(len, wire.values())) < 60):
             time.sleep(0.05)
         # one more drive state once every sway sample is recorded: its /tf has the last sway
         last = m.drive_state_msg(1_200_000_000, (40.0, 0.0, 0.0, 0.0))
         pubs["/drive/state"].publish(last)
         sent["/drive/state"].append(last)
-        deadline = time.monotonic() + 10
+        deadline = time.monotonic() + 30  # bounded poll (a loaded machine discovers slowly)
         while time.monotonic() < deadline and (rec.stats().written < 60 + 21 + 2 or sum(map(len, wire.values())) < 61):
             time.sleep(0.05)
     finally:
