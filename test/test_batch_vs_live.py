@@ -87,9 +87,12 @@ def test_batch_and_live_bags_have_the_same_topics(bags: tuple[Path, Path]) -> No
 
 
 def _episodes(path: Path) -> list[tuple[str, int, float, float]]:
+    """(monitor: rope, level, t0, t1) of the run's episodes, within the scenario's sim time (the live graph's
+    nodes may still report once after the lock-step clock stopped, stamped on the wall clock)."""
     f = read_findings(path)
-    return sorted([(f"impact: {e.section}", e.level, e.t0_s, e.t1_s) for e in f.impact]
-                  + [(f"resonance: {e.rope}/{e.plane}", e.level, e.t0_s, e.t1_s) for e in f.resonance])  # fmt: skip
+    eps = [(f"impact: {e.section}", e.level, e.t0_s, e.t1_s) for e in f.impact]
+    eps += [(f"resonance: {e.rope}/{e.plane}", e.level, e.t0_s, e.t1_s) for e in f.resonance]
+    return sorted((n, lv, t0, min(t1, DURATION_S)) for n, lv, t0, t1 in eps if t0 <= DURATION_S)
 
 
 def test_monitor_episodes_match(bags: tuple[Path, Path]) -> None:
