@@ -180,17 +180,23 @@ def test_one_flipped_byte_loses_only_its_chunk(tmp_path: Path, compression: str)
     with warnings.catch_warnings():
         warnings.simplefilter("error", BagRecoveryWarning)  # opening (the summary is intact) warns nothing
         reader = BagReader(bag_dir)
-    with reader, pytest.warns(BagRecoveryWarning) as record:
-        got = list(reader.messages())
+    with reader:
+        with pytest.warns(BagRecoveryWarning) as record:
+            got = list(reader.messages())
         assert reader.message_count == 500 - len(lost)
         assert reader.topics["/clock"].message_count == 500 - len(lost)
         ((_, damaged),) = reader.damaged_chunks
+        with warnings.catch_warnings():  # a second pass (a looping replay) skips it again, silently
+            warnings.simplefilter("error", BagRecoveryWarning)
+            again = list(reader.messages())
+        assert reader.message_count == 500 - len(lost) and len(reader.damaged_chunks) == 1
     message = str(record[0].message)
     assert f"flipped_0.mcap: chunk at byte offset {victim.chunk_start_offset} is damaged" in message
     assert f"its {len(lost)} messages are lost; the other chunks are read" in message
     assert (damaged.offset, damaged.message_count) == (victim.chunk_start_offset, len(lost))
     kept = [i for i in range(500) if i not in lost]
     assert [m.data for m in got] == [_clock_cdr(i) for i in kept]
+    assert [m.data for m in again] == [_clock_cdr(i) for i in kept]
 
 
 def test_replay_continues_past_a_damaged_chunk(tmp_path: Path):

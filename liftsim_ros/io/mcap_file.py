@@ -439,7 +439,10 @@ class McapFile:
             raise self._error(offset, f"chunk cannot be decoded ({exc!r})") from None
 
     def _load_data(self, ref: _DataRef) -> list[Any] | None:
-        """The records of a chunk (or one message); None if it is damaged (then skipped and reported)."""
+        """The records of a chunk (or one message); None if it is damaged (then skipped, and reported
+        the first time: a looping playback reads it again)."""
+        if any(d.offset == ref.offset for d in self.damaged_chunks):
+            return None
         try:
             opcode, body = self._record_at(ref.offset)
             if opcode == Opcode.MESSAGE:
