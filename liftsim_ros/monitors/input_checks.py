@@ -27,7 +27,8 @@ import math
 from collections import Counter
 from dataclasses import dataclass
 
-NS_PER_S = 1_000_000_000
+from liftsim_ros.timeunits import NS_PER_S
+
 INT32_MAX = 2**31 - 1
 INT32_MIN = -(2**31)
 UINT32_MAX = 2**32 - 1

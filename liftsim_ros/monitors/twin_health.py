@@ -26,8 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from liftsim_ros.levels import ERROR, OK, STALE, WARN
-
-NS_PER_S = 1_000_000_000
+from liftsim_ros.timeunits import NS_PER_S
 
 
 def worst_level(levels: Iterable[int]) -> int:
