@@ -13,7 +13,9 @@ moves axially with speed ``w(t)`` (up positive).  With the material derivative
 
     m (V_tt + 2 w V_zt + w^2 V_zz + wdot V_z) - (T V_z)_z + c (V_t + w V_z) = f
 
-is simply ``m D^2 V - (T V_z)_z + c D V = f``  (``f`` = optional lateral load per
+is simply ``m D^2 V - (T V_z)_z + c D V = f``.  Optionally (``stretch_ea_n`` = EA > 0) the rope
+is stretched by its own lateral motion: ``T`` then gains the uniform dynamic part ``EA e``,
+``e = (1/2L) int V_z^2 dz`` (the Kirchhoff-Carrier string)  (``f`` = optional lateral load per
 unit length, zero in the physical problem, used for manufactured solutions).
 
 Fixed-domain coordinate and derivation of the convective terms
@@ -295,6 +297,7 @@ class _MovingStringFD:
         v_bot,
         forcing_fn=None,
         end=None,
+        stretch_ea_n=0.0,
     ):
         if n_points < 3:
             raise ValueError("n_points must be >= 3")
@@ -313,6 +316,9 @@ class _MovingStringFD:
         self.v_top, self.v_bot = v_top, v_bot
         self.forcing_fn = forcing_fn
         self.end = end
+        if stretch_ea_n < 0:
+            raise ValueError("stretch_ea_n must be >= 0")
+        self.stretch_ea = float(stretch_ea_n)
         if end is None:
             self.idx = np.arange(1, n_points + 1)
         elif end["at"] == "bottom":
@@ -349,6 +355,12 @@ class _MovingStringFD:
         tens = np.broadcast_to(
             np.asarray(self.tension_fn(self.s_tension, t), float), self.s_tension.shape
         )
+        if self.stretch_ea > 0.0:
+            # uniform dynamic strain of the stretched rope: e = (1/2L) int V_z^2 dz = (1/2L^2) int U_s^2 ds,
+            # the integral over the grid cells (midpoint rule on the cell slopes)
+            du = (u[1:] - u[:-1]) / self.h
+            strain = 0.5 * (du * du).sum(axis=0) * self.h / length**2
+            tens = tens + self.stretch_ea * strain
         t_half = tens[:-2]
         h, m, c = self.h, self.m, self.c
         um, u0, up = u[:-2], u[1:-1], u[2:]
@@ -433,6 +445,7 @@ def simulate_moving_string_fd(
     end_base_fn: Fn | None = None,
     end_base_derivs_fn: DerivsFn | None = None,
     method: str = "DOP853",
+    stretch_ea_n: float = 0.0,
 ) -> np.ndarray:
     """Lateral response V of a moving string, shape (len(sample_times_s), len(sample_s)).
 
@@ -452,6 +465,10 @@ def simulate_moving_string_fd(
       carries this point mass on a lateral spring ``end_spring_n_m`` and dashpot
       ``end_damper_n_s_m`` to the base motion ``end_base_fn`` (default 0); the
       prescribed displacement of that end (``v_bot_fn``/``v_top_fn``) is ignored.
+    * ``stretch_ea_n``: axial stiffness EA of the rope (N). When > 0 the rope is
+      stretched by its own lateral motion (Kirchhoff-Carrier string): the tension
+      gains the uniform dynamic part EA e, e = (1/2L) int_0^L V_z^2 dz, with V
+      the absolute lateral displacement (chord included). Zero (default): linear.
     """
     zt = _triple(z_top_fn, z_top_derivs_fn)
     zb = _triple(z_bot_fn, z_bot_derivs_fn)
@@ -481,6 +498,7 @@ def simulate_moving_string_fd(
         vb,
         forcing_fn,
         end,
+        stretch_ea_n,
     )
     times = np.atleast_1d(np.asarray(sample_times_s, float))
     s_out = np.atleast_1d(np.asarray(sample_s, float))

@@ -407,3 +407,45 @@ def test_lift_travel_quasi_stationary_response():
     print(f"quasi-stationary deviation: eps=1 {dev_fast:.2e}, eps=0.5 {dev_slow:.2e}")
     assert dev_fast < 0.02
     assert 0.35 < dev_slow / dev_fast < 0.65  # first order in the slowness parameter
+
+
+def test_stretched_string_free_vibration_matches_duffing():
+    """The oracle's stretching term (``stretch_ea_n``) against the Kirchhoff-Carrier closed form.
+
+    A uniform string (L = 10 m, m = 1 kg/m, T = 100 N, fixed ends) is set swinging in mode 1 by a
+    lateral load sin(πs)·sin²(πt/2 s) for 2 s, then left free. One-mode Galerkin of
+    m V_tt = (T + EA e) V_zz, e = (1/2L)∫V_z² dz, gives the Duffing oscillator
+    ä + ω0² a + β a³ = 0, β = EA π⁴ / (4 m L⁴), whose harmonic balance frequency is
+    ω² = ω0² + ¾ β a² (a = the amplitude at mid-span). The measured ω² − ω0² (ω0 from the same
+    run without stretching, removing the grid's own error) is within 3 % of ¾ β a² (harmonic
+    balance neglects O((βa²/ω0²)²) ≈ 1e-2 of the shift and the mode-3 content the stretching feeds).
+    """
+    length, m, t0 = 10.0, 1.0, 100.0
+    ea = 10800.0
+    ts = np.arange(0.0, 14.0, 0.005)
+
+    def omega(stretch: float) -> tuple[float, float]:
+        def load(s, t):
+            return 1.5 * np.sin(np.pi * s) * (np.sin(np.pi * t / 2.0) ** 2 if t < 2.0 else 0.0)
+
+        u = simulate_moving_string_fd(
+            lambda t: length, lambda t: 0.0, lambda t: 0.0, lambda t: 0.0, lambda s, t: t0 * np.ones_like(s),
+            m, 0.0, lambda t: 0.0, lambda t: 0.0, ts[-1], ts, np.array([0.5]), n_points=60, rtol=1e-10, atol=1e-12,
+            z_top_derivs_fn=lambda t: (length, 0.0, 0.0), z_bot_derivs_fn=lambda t: (0.0, 0.0, 0.0),
+            v_top_derivs_fn=lambda t: (0.0, 0.0, 0.0), v_bot_derivs_fn=lambda t: (0.0, 0.0, 0.0),
+            forcing_fn=load, stretch_ea_n=stretch,
+        )[:, 0]  # fmt: skip
+        free = ts > 2.5
+        x, tt = u[free], ts[free]
+        k = np.nonzero(np.sign(x[:-1]) != np.sign(x[1:]))[0]
+        tz = tt[k] - x[k] * (tt[k + 1] - tt[k]) / (x[k + 1] - x[k])
+        period = 2.0 * (tz[-1] - tz[0]) / (len(tz) - 1)
+        return 2.0 * np.pi / period, float(np.abs(x).max())
+
+    w0, _ = omega(0.0)
+    w, a = omega(ea)
+    beta = ea * np.pi**4 / (4.0 * m * length**4)
+    shift, hb = w * w - w0 * w0, 0.75 * beta * a * a
+    print(f"stretched string: a = {a:.4f} m, omega0 = {w0:.6f}, omega = {w:.6f}, shift {shift:.5f} vs HB {hb:.5f}")
+    assert hb > 0.05 * w0 * w0  # the stretching really shifts the frequency
+    assert abs(shift / hb - 1.0) < 0.03

@@ -13,7 +13,6 @@ Nothing here imports rclpy: the same numbers come out live and in batch.
 from __future__ import annotations
 
 import bisect
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -22,6 +21,7 @@ import numpy as np
 
 from liftsim_ros.physics.builders import SwaySource, build_lift
 from liftsim_ros.physics.config import LiftCase
+from liftsim_ros.physics.frequency_table import section_frequency_table
 from liftsim_ros.physics.galerkin import shape_matrix
 from liftsim_ros.physics.modal_stepper import ModalStepper
 from liftsim_ros.physics.model import PLANES, Array, InputFrame
@@ -388,10 +388,9 @@ class TwinCore:
         modal_rate = np.stack(
             [st.v[model.lat_base[p] : model.lat_base[p] + n_sec * nm].reshape(n_sec, nm) for p in range(2)]
         )
-        if self.inputs.static_tension:  # the frequencies see the rigid-body inertia the ropes carry
-            ten = self.inputs.tensions(st.t_s, inertial=True)
-            fr = dataclasses.replace(fr, tension_top_n=ten.top_n, tension_bot_n=ten.bottom_n)
-        freq = string_frequencies_hz(fr, model.params.mass_per_length_kg_m, nm)[:, :n_sec]
+        # the model's own eigenfrequencies at the car height: the resonance map's computation, tabulated
+        # along the travel once per case (physics/frequency_table.py), car parked
+        freq = section_frequency_table(self.case).hz(float(fr.car[0]))[:, :n_sec, :nm]
         vert = st.q[model.vert_base : model.vert_base + model.n_vert].copy()
         acc = self._car_acceleration(fr)
         return TwinSnapshot(
