@@ -11,6 +11,7 @@ twin 20 ms behind its clock and its monitor timers are not aligned to whole seco
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -87,12 +88,15 @@ def test_batch_and_live_bags_have_the_same_topics(bags: tuple[Path, Path]) -> No
 
 
 def _episodes(path: Path) -> list[tuple[str, int, float, float]]:
-    """(monitor: rope, level, t0, t1) of the run's episodes, within the scenario's sim time (the live graph's
-    nodes may still report once after the lock-step clock stopped, stamped on the wall clock)."""
+    """(monitor: rope, level, t0, t1) of the run's episodes within the scenario's sim time (the live graph's
+    nodes may still report once after the lock-step clock stopped, stamped on the wall clock); t1 is NaN for
+    an episode still open at the end (its end is where the recording stopped, not a finding)."""
     f = read_findings(path)
-    eps = [(f"impact: {e.section}", e.level, e.t0_s, e.t1_s) for e in f.impact]
-    eps += [(f"resonance: {e.rope}/{e.plane}", e.level, e.t0_s, e.t1_s) for e in f.resonance]
-    return sorted((n, lv, t0, min(t1, DURATION_S)) for n, lv, t0, t1 in eps if t0 <= DURATION_S)
+    eps = [(f"impact: {e.section}", e.level, e.t0_s, e.t1_s, e.ongoing) for e in f.impact]
+    eps += [(f"resonance: {e.rope}/{e.plane}", e.level, e.t0_s, e.t1_s, e.ongoing) for e in f.resonance]
+    ended = DURATION_S - PERIOD_S  # an episode ending in the last period may be open in the other run
+    return sorted((n, lv, t0, math.nan if (ongoing or t1 >= ended) else t1)
+                  for n, lv, t0, t1, ongoing in eps if t0 <= DURATION_S)  # fmt: skip
 
 
 def test_monitor_episodes_match(bags: tuple[Path, Path]) -> None:
@@ -102,4 +106,6 @@ def test_monitor_episodes_match(bags: tuple[Path, Path]) -> None:
     assert eb, "the thesis sway drives the ropes to the walls: there must be episodes to compare"
     assert [e[:2] for e in eb] == [e[:2] for e in el], f"episodes differ in monitor, rope or level:\n{eb}\n{el}"
     for b, li in zip(eb, el, strict=True):
-        assert abs(b[2] - li[2]) <= PERIOD_S + 1e-9 and abs(b[3] - li[3]) <= PERIOD_S + 1e-9, (b, li)
+        assert abs(b[2] - li[2]) <= PERIOD_S + 1e-9, ("start", b, li)
+        assert math.isnan(b[3]) == math.isnan(li[3]), ("one ended, the other did not", b, li)
+        assert math.isnan(b[3]) or abs(b[3] - li[3]) <= PERIOD_S + 1e-9, ("end", b, li)

@@ -394,48 +394,13 @@ def simulate(
                 twin.tick(t_ns, emit)
             if t_ns % p_diag == 0:
                 emit("/diagnostics", t_ns, m.diagnostics_msg(t_ns, [twin.status(t_ns, newest_sway_s)]))
-                emit(
-                    "/diagnostics",
-                    t_ns,
-                    m.diagnostics_msg(
-                        t_ns,
-                        [
-                            _input_status(
-                                "liftsim/building_sway",
-                                {
-                                    "source": case.scenario.sway.kind,
-                                    "published": published_sway,
-                                    "accepted": 0,
-                                    "rejected": 0,
-                                    "last_reject": "-",
-                                    "state": "RUNNING",
-                                },
-                            )
-                        ],
-                    ),
-                )
+                sway_values = {"source": case.scenario.sway.kind, "published": published_sway, "accepted": 0,
+                               "rejected": 0, "last_reject": "-", "state": "RUNNING"}  # fmt: skip
                 pos, vel, _, _ = plan.sample(t)
-                emit(
-                    "/diagnostics",
-                    t_ns,
-                    m.diagnostics_msg(
-                        t_ns,
-                        [
-                            _input_status(
-                                "liftsim/drive_profile",
-                                {
-                                    "mode": "plan",
-                                    "plans": 1,
-                                    "rejected": 0,
-                                    "last_reject": "-",
-                                    "height_m": pos,
-                                    "velocity_m_s": vel,
-                                    "v_limit_m_s": case.scenario.drive.v_max_m_s,
-                                },
-                            )
-                        ],
-                    ),
-                )
+                drive_values = {"mode": "plan", "plans": 1, "rejected": 0, "last_reject": "-", "height_m": pos,
+                                "velocity_m_s": vel, "v_limit_m_s": case.scenario.drive.v_max_m_s}  # fmt: skip
+                for name, values in (("liftsim/building_sway", sway_values), ("liftsim/drive_profile", drive_values)):
+                    emit("/diagnostics", t_ns, m.diagnostics_msg(t_ns, [_input_status(name, values)]))
             bus.tick(t_ns)
             if progress is not None:
                 progress(t)

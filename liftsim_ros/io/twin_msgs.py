@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from liftsim_ros.contract import FRAME_HOISTWAY, PLANES, SECTIONS, frame_of, schema
+from liftsim_ros.contract import FRAME_HOISTWAY, PLANES, SECTIONS, NameSchema, frame_of, schema
 from liftsim_ros.io.named_vector import grid, named_values, named_vector_msg, per_section_plane, plane_section_grids
 from liftsim_ros.io.ros_time import header, time_to_ns
 
@@ -69,15 +69,17 @@ def envelope_msg(
     return named_vector_msg(t_ns, FRAME_HOISTWAY, names, vals)
 
 
+def _grids(msg: JointState, schema: NameSchema, keys: tuple[str, ...]) -> list[np.ndarray]:
+    """The (2 planes, 4 sections) arrays of ``{section}/{plane}/<key>`` names (NaN where absent)."""
+    v = named_values(msg)
+    return [grid(v, per_section_plane(schema, key)) for key in keys]
+
+
 def envelope_from_msg(msg: JointState) -> EnvelopeValues:
     v = named_values(msg)
-    return EnvelopeValues(
-        time_to_ns(msg.header.stamp),
-        grid(v, per_section_plane(_ENVELOPE, "worst_m")),
-        grid(v, per_section_plane(_ENVELOPE, "worst_z_m")),
-        grid(v, per_section_plane(_ENVELOPE, "envelope_m")),
-        np.array([v.get(_ENVELOPE.name("radial_m", s), math.nan) for s in SECTIONS]),
-    )
+    radial = np.array([v.get(_ENVELOPE.name("radial_m", s), math.nan) for s in SECTIONS])
+    worst, worst_z, env = _grids(msg, _ENVELOPE, ("worst_m", "worst_z_m", "envelope_m"))
+    return EnvelopeValues(time_to_ns(msg.header.stamp), worst, worst_z, env, radial)
 
 
 @dataclass(frozen=True)
@@ -153,13 +155,8 @@ def forecast_msg(t_ns: int, worst_m: np.ndarray, at_time_s: np.ndarray, at_car_h
 
 
 def forecast_from_msg(msg: JointState) -> ForecastValues:
-    v = named_values(msg)
-    return ForecastValues(
-        time_to_ns(msg.header.stamp),
-        grid(v, per_section_plane(_FORECAST, "worst_m")),
-        grid(v, per_section_plane(_FORECAST, "at_time_s")),
-        grid(v, per_section_plane(_FORECAST, "at_car_height_m")),
-    )
+    worst, at_t, at_h = _grids(msg, _FORECAST, ("worst_m", "at_time_s", "at_car_height_m"))
+    return ForecastValues(time_to_ns(msg.header.stamp), worst, at_t, at_h)
 
 
 #: nominal x position (m, hoistway frame) of each rope section in the marker display
