@@ -251,6 +251,8 @@ class Watchdog:
     Every ``poll_s`` it calls :meth:`Graph.problems`; a new problem is passed to
     ``report`` (default: print to stderr), a cleared one reported as recovered. A dead
     executor thread, or a problem lasting ``give_up_s``, cannot be recovered in process:
+    (silences in the first ``startup_grace_s`` are not counted: the twin builds its model in
+    its first tick, which holds the single-threaded executor for seconds on a loaded machine)
     :attr:`fatal` gets the reason and ``on_fatal(reason)`` is called (default: interrupt
     the main thread, which then exits non-zero with :attr:`fatal`).
     """
@@ -263,9 +265,12 @@ class Watchdog:
         poll_s: float = 0.25,
         report: Callable[[str], None] | None = None,
         on_fatal: Callable[[str], None] | None = None,
+        startup_grace_s: float = 10.0,
     ):
         import sys
 
+        self.startup_grace_s = startup_grace_s
+        self._t_start = time.monotonic()
         self.graph, self.silent_s, self.give_up_s, self.poll_s = graph, silent_s, give_up_s, poll_s
         self.report = report or (lambda line: print(line, file=sys.stderr, flush=True))
         self.on_fatal = on_fatal if on_fatal is not None else self._interrupt_main
@@ -282,6 +287,7 @@ class Watchdog:
         _thread.interrupt_main()
 
     def start(self) -> Watchdog:
+        self._t_start = time.monotonic()
         self._thread.start()
         return self
 
@@ -294,6 +300,8 @@ class Watchdog:
         """One watchdog pass (the thread calls it; tests may too): the current problems."""
         probs = self.graph.problems(self.silent_s)
         now = time.monotonic()
+        if now - self._t_start < self.startup_grace_s:
+            probs = [p for p in probs if p.startswith("executor thread died")]
         keys = {p.split(" for ")[0]: p for p in probs}
         for key, line in keys.items():
             if key not in self._since:
