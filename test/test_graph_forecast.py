@@ -25,6 +25,8 @@ from liftsim_ros.io import messages as m
 from liftsim_ros.nodes import ros_env
 from liftsim_ros.nodes.graph import LockstepClock
 
+pytestmark = pytest.mark.slow  # a 236 m trip on the lock-step graph (about a minute and a half)
+
 REL_TOL, ABS_TOL_M = 0.05, 0.02
 TARGET_M = 236.0
 
