@@ -22,6 +22,9 @@ if [ ! -f "$stamp" ] || [ requirements.txt -nt "$stamp" ] || [ setup.py -nt "$st
   # constraints.txt pins every package (and every dependency) to the versions the tests ran with
   "$venv/bin/python" -m pip install -q -c constraints.txt -r requirements.txt
   "$venv/bin/python" -m pip install -q -c constraints.txt --no-deps -e .
+  # compile the physics kernel now (numba, cached on disk) so no run pays for it
+  echo "dev.sh: compiling the physics kernel (numba; once, then cached)" >&2
+  OPENBLAS_NUM_THREADS=1 "$venv/bin/python" -c "from liftsim_ros.physics.kernel_steps import warm_up; warm_up()"
   touch "$stamp"
 fi
 export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:-$venv}"

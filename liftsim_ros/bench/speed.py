@@ -1,4 +1,4 @@
-"""Real-time factor of the full moving model against a plain ``solve_ivp`` baseline.
+"""Real-time factor of the full moving model against ``solve_ivp`` baselines at equal error.
 
 The case: the thesis high-rise lift, a 236 m trip at 4 m/s (a = j = 1.8), the
 harmonic thesis sway, nonlinear stretching and the vertical masses on. For
@@ -9,22 +9,32 @@ each mode count N:
   the first ``check_s`` seconds (an explicit method at that tolerance needs
   ~30 000 right-hand sides per simulated second here, so not the whole trip);
 - ours: :class:`~liftsim_ros.physics.modal_stepper.ModalStepper` at its
-  default step (0.1 s);
-- the baseline a researcher would write: ``solve_ivp(RK45)`` of the same
+  default step (0.1 s) on the compiled kernel (``kernel="numba"``), and the
+  same on the numpy reference kernel;
+- the baseline a researcher would write: ``solve_ivp(RK45)`` of the numpy
   ``rhs``, at the loosest of rtol = 1e-3 … 1e-8 whose error is no larger
-  than ours (equal accuracy).
+  than ours (equal accuracy);
+- each scipy integrator (RK45, DOP853, LSODA, BDF) driving the *compiled*
+  right-hand side (:class:`~liftsim_ros.physics.kernel.CompiledModel`), at
+  equal error the same way.
 
 Error: the largest difference of the rope displacement relative to the
 walls, V − ξ, at s = 1/4, 1/2, 3/4 of every section and both planes, sampled
 every 0.1 s, divided by the largest |V − ξ| of the reference.
 The real-time factor is simulated seconds per wall second on one core.
+
+Phase split of our run (seconds): ``frames`` (the inputs' kinematics, tensions and sway, Python),
+``assembly`` and ``eigen`` (the compiled assembly and the warm-started modes, timed by replaying
+those compiled functions on the run's own matrices times the run's counts), ``collocation`` (the
+rest of the compiled step: Jacobian, propagators, fixed-point sweeps, error and energy checks,
+tension check) and ``other`` (the stepper's Python around the kernel, dense output).
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -35,27 +45,65 @@ from liftsim_ros.physics.galerkin import shape_matrix
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
 from liftsim_ros.physics.modal_stepper import ModalStepper
 from liftsim_ros.physics.model import Array, RopeCarModel
+from liftsim_ros.physics.stepper import StepperStats
 from liftsim_ros.physics.sway import CubicModeShape, HarmonicSway
 
 S_POINTS = np.array([0.25, 0.5, 0.75])
+SCIPY_METHODS: tuple[str, ...] = ("RK45", "DOP853", "LSODA", "BDF")
+RTOLS: tuple[float, ...] = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
+
+
+def _sig(v: float, digits: int = 4) -> float:
+    """v to ``digits`` significant digits (JSON: 4.2e-9 stays 4.2e-9, not 0.0)."""
+    return float(f"{v:.{digits}g}")
+
+
+@dataclass(frozen=True)
+class IvpResult:
+    """One scipy integrator at equal error: its rtol, error, right-hand-side count and real-time factor."""
+
+    method: str
+    rhs: str  # "numpy" or "compiled"
+    rtol: float
+    rel_error: float
+    nfev: int
+    rtf: float
+    equal_error: bool  # False: even rtol = 1e-8 was less accurate than ours
 
 
 @dataclass(frozen=True)
 class SpeedResult:
     n_modes: int
     sim_s: float
-    rtf: float
-    baseline_rtf: float
-    speedup: float
+    rtf: float  # ours, compiled kernel
+    rtf_numpy: float  # ours, numpy reference kernel
+    baseline_rtf: float  # solve_ivp(RK45) on the numpy rhs at equal error
+    speedup: float  # rtf / baseline_rtf
     max_rel_error: float
     baseline_rel_error: float
     baseline_rtol: float
     steps: int
+    rejected: int
+    force_evaluations: int
+    eigen_updates: int
+    eigen_full: int
     baseline_nfev: int
     reference_check_error: float
+    phases_s: dict[str, float] = field(default_factory=dict)
+    scipy_compiled: tuple[IvpResult, ...] = ()
 
-    def as_dict(self) -> dict[str, float | int]:
-        return {k: (round(v, 6) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
+    def as_dict(self) -> dict[str, object]:
+        out: dict[str, object] = {}
+        for k, v in self.__dict__.items():
+            if isinstance(v, float):
+                out[k] = _sig(v)
+            elif isinstance(v, dict):
+                out[k] = {kk: _sig(vv) for kk, vv in v.items()}
+            elif k == "scipy_compiled":
+                out[k] = [{kk: (_sig(vv) if isinstance(vv, float) else vv) for kk, vv in r.__dict__.items()} for r in v]
+            else:
+                out[k] = v
+        return out
 
 
 def _observe(model: RopeCarModel, inputs: LiftInputs, t: Array, q: Array) -> Array:
@@ -82,19 +130,10 @@ def _build(case: LiftCase, n_modes: int) -> tuple[RopeCarModel, LiftInputs, floa
 
 
 def _ivp(
-    model: RopeCarModel, inputs: LiftInputs, t_end: float, t_eval: Array, method: str, rtol: float, atol: float
+    f: Callable[[float, Array], Array], n: int, t_end: float, t_eval: Array, method: str, rtol: float, atol: float
 ) -> tuple[Array, int, float]:
-    n = model.n_dof
     wall = time.perf_counter()
-    sol = solve_ivp(
-        lambda t, x: model.rhs(t, x, inputs),
-        (0.0, t_end),
-        np.zeros(2 * n),
-        method=method,
-        t_eval=t_eval,
-        rtol=rtol,
-        atol=atol,
-    )
+    sol = solve_ivp(f, (0.0, t_end), np.zeros(2 * n), method=method, t_eval=t_eval, rtol=rtol, atol=atol)
     wall = time.perf_counter() - wall
     if not sol.success:
         raise RuntimeError(f"solve_ivp({method}, rtol={rtol}) failed: {sol.message}")
@@ -102,25 +141,95 @@ def _ivp(
 
 
 def _run_stepper(
-    model: RopeCarModel, inputs: LiftInputs, t_eval: Array, t_end: float, dt_s: float
+    model: RopeCarModel, inputs: LiftInputs, t_eval: Array, t_end: float, dt_s: float, kernel: str | None = None
 ) -> tuple[Array, float, int]:
-    stepper = ModalStepper(model, inputs, dt_s=dt_s)
+    q, wall, stats = _run_stepper_stats(model, inputs, t_eval, t_end, dt_s, kernel)
+    return q, wall, stats.steps
+
+
+def _run_stepper_stats(
+    model: RopeCarModel, inputs: LiftInputs, t_eval: Array, t_end: float, dt_s: float, kernel: str | None = None
+) -> tuple[Array, float, StepperStats]:
+    stepper = ModalStepper(model, inputs, dt_s=dt_s, kernel=kernel)
     q = np.empty((t_eval.size, model.n_dof))
     wall = time.perf_counter()
     for k, t in enumerate(t_eval):
         stepper.advance_to(float(t))
         q[k] = stepper.q
     stepper.advance_to(t_end)
-    return q, time.perf_counter() - wall, stepper.stats.steps
+    return q, time.perf_counter() - wall, stepper.stats
+
+
+def _phase_split(
+    model: RopeCarModel, inputs: LiftInputs, t_end: float, stats: StepperStats, wall_s: float
+) -> dict[str, float]:
+    """Our run's wall time by phase (see the module docstring); replays the compiled assembly and eigen update."""
+    from liftsim_ros.physics import kernel_steps as ks
+    from liftsim_ros.physics.kernel import CompiledModel, assemble, frame_block
+
+    cm = CompiledModel(model)
+    reps = 200
+    times = np.linspace(1.0, 0.9 * t_end, reps)
+    blocks = [frame_block(inputs.frame(float(t))) for t in times]
+    w = time.perf_counter()
+    mats = [assemble(cm.data, fb, xi, ca, cm.cv, cm.cv_len, cm.cv_state) for fb, xi, ca in blocks]
+    t_asm = (time.perf_counter() - w) / reps
+    n = model.n_dof
+    ks_list = [0.5 * (m[2] + m[2].T) for m in mats]
+    _, _, u, _ = ks.generalized_eigh(ks_list[0], mats[0][0], np.eye(n), False, 1e-14, 6)
+    w = time.perf_counter()
+    for k in range(1, reps):
+        _, _, u, _ = ks.generalized_eigh(ks_list[k], mats[k][0], u, True, 1e-14, 6)
+    t_eig = (time.perf_counter() - w) / (reps - 1)
+    assembly = t_asm * stats.assemblies
+    eigen = t_eig * (stats.eigen_updates + stats.eigen_full)
+    colloc = max(stats.kernel_s - assembly - eigen, 0.0)
+    other = max(wall_s - stats.kernel_s - stats.frames_s, 0.0)
+    return {"frames": stats.frames_s, "assembly": assembly, "eigen": eigen, "collocation": colloc, "other": other}
+
+
+def _equal_error(
+    run: Callable[[str, float], tuple[Array, int, float]],
+    err: Callable[[Array], float],
+    target: float,
+    method: str,
+    rhs: str,
+    t_end: float,
+    log: Callable[[str], None],
+) -> IvpResult:
+    last: IvpResult | None = None
+    for rtol in RTOLS:
+        log(f"  solve_ivp({method}, {rhs} rhs, rtol={rtol:g}) ...")
+        try:
+            q, nfev, wall = run(method, rtol)
+        except RuntimeError as exc:
+            log(f"  {exc}")
+            continue
+        e = err(q)
+        last = IvpResult(method, rhs, rtol, e, nfev, t_end / wall, e <= target)
+        if e <= target:
+            return last
+    if last is None:
+        raise RuntimeError(f"solve_ivp({method}) failed at every rtol")
+    return last
 
 
 def run_speed_case(
-    case: LiftCase, n_modes: int, log: Callable[[str], None] = print, check_s: float = 2.0
+    case: LiftCase,
+    n_modes: int,
+    log: Callable[[str], None] = print,
+    check_s: float = 2.0,
+    scipy_methods: tuple[str, ...] = SCIPY_METHODS,
 ) -> SpeedResult:
+    from liftsim_ros.physics.kernel import CompiledModel
+    from liftsim_ros.physics.kernel_steps import warm_up
+
+    log(f"compiled kernel ready in {warm_up():.2f} s (numba cache)")
     model, inputs, t_end = _build(case, n_modes)
+    n = model.n_dof
     t_eval = np.arange(0.0, t_end, 0.1)
     log(f"N={n_modes}: reference (modal stepper, h = 12.5 ms) over {t_end:.1f} s ...")
-    q_ref, _, _ = _run_stepper(model, inputs, t_eval, t_end, 0.0125)
+    q_ref, _, _ = _run_stepper(model, inputs, t_eval, t_end, 0.0125, "numba")
     y_ref = _observe(model, inputs, t_eval, q_ref)
     scale = float(np.max(np.abs(y_ref)))
 
@@ -128,28 +237,48 @@ def run_speed_case(
         sl = slice(0, upto)
         return float(np.max(np.abs(_observe(model, inputs, t_eval[sl], q[sl]) - y_ref[sl])) / scale)
 
+    def numpy_rhs(t: float, x: Array) -> Array:
+        return model.rhs(t, x, inputs)
+
     log(f"N={n_modes}: checking the reference against solve_ivp(DOP853, rtol=1e-10) over {check_s:g} s ...")
     n_chk = round(check_s / 0.1) + 1
-    q_chk, _, _ = _ivp(model, inputs, float(t_eval[n_chk - 1]) + 1e-9, t_eval[:n_chk], "DOP853", 1e-10, 1e-12)
+    q_chk, _, _ = _ivp(numpy_rhs, n, float(t_eval[n_chk - 1]) + 1e-9, t_eval[:n_chk], "DOP853", 1e-10, 1e-12)
     chk = err(np.vstack([q_chk, q_ref[n_chk:]]), n_chk)
-    log(f"N={n_modes}: ours (modal stepper, h = 0.1 s) ...")
-    q_ours, wall, steps = _run_stepper(model, inputs, t_eval, t_end, 0.1)
+    log(f"N={n_modes}: ours (modal stepper, h = 0.1 s, compiled) ...")
+    q_ours, wall, stats = _run_stepper_stats(model, inputs, t_eval, t_end, 0.1, "numba")
     ours_err = err(q_ours)
+    phases = _phase_split(model, inputs, t_end, stats, wall)
+    log(f"N={n_modes}: ours on the numpy reference kernel ...")
+    _, wall_np, _ = _run_stepper_stats(model, inputs, t_eval, t_end, 0.1, "numpy")
+    log(f"N={n_modes}: baseline solve_ivp(RK45) on the numpy rhs at equal error ...")
+    base = _equal_error(
+        lambda m, r: _ivp(numpy_rhs, n, t_end, t_eval, m, r, r * 1e-3), err, ours_err, "RK45", "numpy", t_end, log
+    )
+    cm = CompiledModel(model)
+
+    def compiled_rhs(t: float, x: Array) -> Array:
+        return cm.rhs(t, x, inputs)
+
+    scipy_rows = tuple(
+        _equal_error(
+            lambda m, r: _ivp(compiled_rhs, n, t_end, t_eval, m, r, r * 1e-3), err, ours_err, meth, "compiled",
+            t_end, log,
+        )
+        for meth in scipy_methods
+    )  # fmt: skip
     rtf = t_end / wall
-    base = None
-    for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
-        log(f"N={n_modes}: baseline solve_ivp(RK45, rtol={rtol:g}) ...")
-        q_b, nfev, wall_b = _ivp(model, inputs, t_end, t_eval, "RK45", rtol, rtol * 1e-3)
-        e_b = err(q_b)
-        base = (rtol, e_b, nfev, wall_b)
-        if e_b <= ours_err:
-            break
-    assert base is not None
-    rtol, e_b, nfev, wall_b = base
-    b_rtf = t_end / wall_b
-    return SpeedResult(n_modes, t_end, rtf, b_rtf, rtf / b_rtf, ours_err, e_b, rtol, steps, nfev, chk)
+    return SpeedResult(
+        n_modes, t_end, rtf, t_end / wall_np, base.rtf, rtf / base.rtf, ours_err, base.rel_error, base.rtol,
+        stats.steps, stats.rejected, stats.force_evaluations, stats.eigen_updates, stats.eigen_full, base.nfev, chk,
+        phases, scipy_rows,
+    )  # fmt: skip
 
 
-def run_speed_bench(config: str, modes: tuple[int, ...], log: Callable[[str], None] = print) -> list[SpeedResult]:
+def run_speed_bench(
+    config: str,
+    modes: tuple[int, ...],
+    log: Callable[[str], None] = print,
+    scipy_methods: tuple[str, ...] = SCIPY_METHODS,
+) -> list[SpeedResult]:
     case = load_lift_case(config)
-    return [run_speed_case(case, n, log) for n in modes]
+    return [run_speed_case(case, n, log, scipy_methods=scipy_methods) for n in modes]

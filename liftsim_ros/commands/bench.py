@@ -2,8 +2,9 @@
 
 Benchmarks:
 
-- ``speed``: real-time factor of the full moving model for N = 2, 4, 8 against
-  a plain ``solve_ivp`` baseline at equal accuracy;
+- ``speed``: real-time factor of the full moving model for N = 2, 4, 8 (compiled kernel) against
+  a plain ``solve_ivp`` baseline at equal accuracy and every scipy integrator on the compiled
+  right-hand side, with the per-phase time split;
 - ``recorder``: small messages at 10 000 msg/s through the recorder node (drops, lag);
 - ``realtime``: the live twin on wall time (output jitter, missed deadlines,
   latency from a sway sample to the monitor's diagnostic);
@@ -11,7 +12,10 @@ Benchmarks:
 - ``vertical``: real-time factor of the full moving model with the vertical
   model off, the thesis's three masses and the seed-001 coupled structure;
 - ``soak``: the live twin left running on wall time (``--duration``, default 600 s):
-  RSS growth, missed deadlines, output rate, caught exceptions, watchdog problems.
+  RSS growth, missed deadlines, output rate, caught exceptions, watchdog problems;
+- ``ensemble``: random sway scenarios of the speed trip through one library call
+  (:func:`liftsim_ros.physics.ensemble.run_ensemble`) on worker processes (default 64 on 2):
+  scenario-seconds per wall-second and each scenario's agreement with its single run.
 """
 
 from __future__ import annotations
@@ -20,10 +24,11 @@ import argparse
 import json
 import os
 import sys
+from typing import Any
 
-from liftsim_ros.commands.argtypes import bounded_float, existing_path, int_list
+from liftsim_ros.commands.argtypes import bounded_float, bounded_int, existing_path, int_list
 
-BENCHES = ("speed", "recorder", "realtime", "bridge", "vertical", "soak")
+BENCHES = ("speed", "recorder", "realtime", "bridge", "vertical", "soak", "ensemble")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -38,6 +43,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="messages per second for the recorder bench (10000)")
     p.add_argument("--low-latency", action="store_true",
                    help="realtime: envelopes at 100 Hz and monitors publishing on every input")
+    p.add_argument("--scipy", default="RK45,DOP853,LSODA,BDF",
+                   help="speed: scipy integrators driving the compiled rhs at equal error ('' for none)")
+    p.add_argument("--scenarios", type=bounded_int(1, 4096), default=64,
+                   help="ensemble: number of random sway scenarios (64)")
+    p.add_argument("--workers", type=bounded_int(1, 64), default=2, help="ensemble: worker processes (2)")
     p.add_argument("--json", action="store_true", help="one JSON object per case on stdout")
 
 
@@ -59,17 +69,13 @@ def run(args: argparse.Namespace) -> int:
 
     if "speed" in args.what:
         modes = tuple(args.modes or (2, 4, 8))
-        results = run_speed_bench(config, modes, log)
+        methods = tuple(m for m in args.scipy.split(",") if m) if args.scipy else ()
+        results = run_speed_bench(config, modes, log, scipy_methods=methods)
         if args.json:
             for r in results:
                 print(json.dumps(r.as_dict()))
         else:
-            print(f"{'N':>3} {'sim s':>6} {'RTF':>8} {'baseline RTF':>13} {'speedup':>8} {'our err':>9} "
-                  f"{'base err':>9} {'base rtol':>9} {'steps':>6} {'base nfev':>9} {'ref check':>9}")
-            for r in results:
-                print(f"{r.n_modes:3d} {r.sim_s:6.1f} {r.rtf:8.1f} {r.baseline_rtf:13.2f} {r.speedup:8.1f} "
-                      f"{r.max_rel_error:9.2e} {r.baseline_rel_error:9.2e} {r.baseline_rtol:9.0e} {r.steps:6d} "
-                      f"{r.baseline_nfev:9d} {r.reference_check_error:9.1e}")
+            _print_speed(results)
     if "recorder" in args.what:
         from liftsim_ros.bench.recorder import run_recorder_bench
 
@@ -91,12 +97,37 @@ def run(args: argparse.Namespace) -> int:
         n_vert_modes = args.modes[0] if args.modes else 4
         for row in run_vertical_bench(config, n_vert_modes, log=log):
             _print_dict(f"vertical/{row['vertical']}", row, args.json)
+    if "ensemble" in args.what:
+        from liftsim_ros.bench.ensemble import run_ensemble_bench
+
+        n_ens_modes = args.modes[0] if args.modes else 4
+        res = run_ensemble_bench(config, args.scenarios, args.workers, n_ens_modes, log=log)
+        _print_dict("ensemble", res, args.json)
     if "soak" in args.what:
         from liftsim_ros.bench.soak import run_soak_bench
 
         res = run_soak_bench(args.duration or 600.0, args.config, progress=log)
         _print_dict("soak", res, args.json)
     return 0
+
+
+def _print_speed(results: list[Any]) -> None:
+    print(f"{'N':>3} {'sim s':>6} {'RTF':>8} {'numpy RTF':>9} {'baseline RTF':>13} {'speedup':>8} {'our err':>9} "
+          f"{'base err':>9} {'base rtol':>9} {'steps':>6} {'rejected':>8} {'evals':>6} {'base nfev':>9} "
+          f"{'ref check':>9}")
+    for r in results:
+        print(f"{r.n_modes:3d} {r.sim_s:6.1f} {r.rtf:8.1f} {r.rtf_numpy:9.1f} {r.baseline_rtf:13.2f} {r.speedup:8.1f} "
+              f"{r.max_rel_error:9.2e} {r.baseline_rel_error:9.2e} {r.baseline_rtol:9.0e} {r.steps:6d} "
+              f"{r.rejected:8d} {r.force_evaluations:6d} {r.baseline_nfev:9d} {r.reference_check_error:9.1e}")
+    for r in results:
+        ph = r.phases_s
+        total = sum(ph.values()) or 1.0
+        split = ", ".join(f"{k} {v:.3f} s ({100 * v / total:.0f} %)" for k, v in ph.items())
+        print(f"N={r.n_modes} phases: {split}; modes: {r.eigen_updates} Jacobi updates, {r.eigen_full} full")
+        for s in r.scipy_compiled:
+            note = "" if s.equal_error else " (never reached our error)"
+            print(f"N={r.n_modes} solve_ivp({s.method}) on the compiled rhs: RTF {s.rtf:.1f} at rtol {s.rtol:.0e}, "
+                  f"err {s.rel_error:.2e}, nfev {s.nfev}{note}")
 
 
 def _print_dict(name: str, res: dict[str, object], as_json: bool) -> None:

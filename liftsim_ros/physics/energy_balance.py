@@ -139,8 +139,13 @@ class BalanceMonitor:
             return 0.0
         if model.params.nonlinear and model.params.slack_clip and _any_slack(model, nodes, states):
             return 0.0
-        b = step_balance(model, nodes, states, h_s)
-        self.last = b
+        return self.record(step_balance(model, nodes, states, h_s), h_s)
+
+    def record(self, b: StepBalance | None, h_s: float) -> float:
+        """:meth:`check` from a balance computed elsewhere (the compiled step's; None: a slack rope)."""
+        self.last, self._ratio = b, 0.0
+        if self.mode == "off" or b is None:
+            return 0.0
         allowed = self.rtol_per_s * h_s * max(b.energy_j, b.work_j, self.atol_j)
         self._ratio = abs(b.residual_j) / allowed
         return self._ratio if self.mode == "reject" else 0.0

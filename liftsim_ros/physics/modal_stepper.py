@@ -30,11 +30,14 @@ rope) are not integrated: the step is refused with a typed error.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
-from liftsim_ros.errors import NonFiniteStateError, SimulationError, SolverFailedError
+from liftsim_ros.errors import NonFiniteStateError, SolverFailedError
+from liftsim_ros.physics.energy_balance import BalanceMonitor, StepBalance
 from liftsim_ros.physics.model import Array, InputFrame, Inputs, Matrices, RopeCarModel
-from liftsim_ros.physics.stepper import StepperBase, check_tension
+from liftsim_ros.physics.stepper import NOT_CONVERGED, StepOutcome, StepperBase, StepStatus, check_tension
 
 
 def _generalized_eigh(K: Array, M: Array) -> tuple[Array, Array]:
@@ -82,8 +85,20 @@ def _propagators(om2: Array, d: Array, tau: Array) -> tuple[Array, Array]:
     return ec, es
 
 
+#: BalanceMonitor modes as the compiled step's codes
+ENERGY_MODE_CODES = {"off": 0, "reject": 1, "flag": 2}
+
+
 class ModalStepper(StepperBase):
-    """Same interface as :class:`~liftsim_ros.physics.stepper.MidpointStepper` (``advance_to``, ``q``, ``v``)."""
+    """Same interface as :class:`~liftsim_ros.physics.stepper.MidpointStepper` (``advance_to``, ``q``, ``v``).
+
+    ``kernel``: 'numpy' (reference) or 'numba' (compiled, :mod:`.kernel_steps`). ``warm_modes``
+    (compiled kernel): find each step's modes by Jacobi rotations from the previous step's
+    (:func:`~liftsim_ros.physics.kernel_steps.jacobi_update`, to ``jacobi_tol`` in at most
+    ``jacobi_sweeps`` sweeps), falling back to the full decomposition when that does not converge.
+    """
+
+    time_eps_s = 1e-9  # (summed sub-steps drift by ~1e-12 s)
 
     def __init__(
         self,
@@ -98,27 +113,53 @@ class ModalStepper(StepperBase):
         min_dt_s: float = 1e-4,
         atol_m: float = 1e-3,
         rtol: float = 1e-2,
+        kernel: str | None = None,
+        warm_modes: bool = True,
+        jacobi_tol: float = 1e-14,
+        jacobi_sweeps: int = 6,
+        energy_check: str = "reject",
+        energy_rtol_per_s: float = 1e-3,
+        energy_atol_j: float = 1e-6,
     ):
-        super().__init__(model, inputs, t0_s, q0, v0, dt_s, tol, max_iter, min_dt_s)
+        super().__init__(model, inputs, t0_s, q0, v0, dt_s, tol, max_iter, min_dt_s, kernel)
         self.atol_m = atol_m
         self.rtol = rtol
+        self.warm_modes = warm_modes
+        self.jacobi_tol = jacobi_tol
+        self.jacobi_sweeps = jacobi_sweeps
+        # the energy-balance sentinel (:class:`~liftsim_ros.physics.energy_balance.BalanceMonitor`): its
+        # totals are the stepper's health figures (``balance.summary()``); mode 'reject' | 'flag' | 'off'
+        self.balance = BalanceMonitor(energy_check, energy_rtol_per_s, energy_atol_j)
         self._h = self.dt_s
-        self._err = 0.0
         self._start: tuple[InputFrame, Matrices, Array] | None = None
-        self.last_acc = self._acceleration(*self._assemble(self.t_s), self.q, self.v)
+        self._start_frame: InputFrame | None = None
+        # compiled path: the assembly (M, C, K, F, boundary) at the start of the next step, and a typed placeholder
+        self._start_mats: tuple[Array, Array, Array, Array, Array] | None = None
+        n, n_slots = model.n_dof, model.n_ext - model.n_dof
+        self._no_start = (np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n), np.zeros(n_slots))
+        self._modes: Array | None = None  # last reduced eigenvectors (warm start)
+        if self._compiled is not None:
+            self.last_acc = self._acceleration_numba(self._frame(self.t_s), self.q, self.v)
+        else:
+            self.last_acc = self._acceleration(*self._assemble(self.t_s), self.q, self.v)
         # internal (possibly ahead) state; q, v, last_acc, t_s are the output at the requested time
         self._t, self._q, self._v, self._a = self.t_s, self.q, self.v, self.last_acc
         self._prev: tuple[float, float, Array, Array, Array] | None = None  # (t0, h, q0, v0, a0) of last step
 
+    @property
+    def internal_t_s(self) -> float:
+        return self._t
+
     # -- helpers -----------------------------------------------------------
     def _assemble(self, t: float) -> tuple[InputFrame, Matrices, Array]:
-        fr = self.inputs.frame(t)
+        fr = self._frame(t)
         mats, bnd = self.model.matrices(fr)
         self.stats.assemblies += 1
         return fr, mats, bnd[:, 0]
 
     def _force(self, fr: InputFrame, mats: Matrices, bnd0: Array, q: Array, v: Array) -> Array:
         """R(t, q, v) = F − C v − K q + f_nl(q)."""
+        self.stats.force_evaluations += 1
         r = mats.F - mats.C @ v - mats.K @ q
         if self.model.params.nonlinear:
             r += self.model.nonlinear_force(fr, np.concatenate([q, bnd0]))
@@ -127,8 +168,100 @@ class ModalStepper(StepperBase):
     def _acceleration(self, fr: InputFrame, mats: Matrices, bnd0: Array, q: Array, v: Array) -> Array:
         return np.asarray(np.linalg.solve(mats.M, self._force(fr, mats, bnd0, q, v)), dtype=float)
 
+    def _acceleration_numba(self, fr: InputFrame, q: Array, v: Array) -> Array:
+        from liftsim_ros.physics import kernel_steps as ks
+        from liftsim_ros.physics.kernel import frame_block
+
+        cm = self._compiled
+        assert cm is not None
+        fb, xi, car = frame_block(fr)
+        self.stats.assemblies += 1
+        self.stats.force_evaluations += 1
+        out: Array = ks.acceleration(cm.data, fb, xi, car, cm.cv, cm.cv_len, cm.cv_state, q, v)
+        return out
+
     # -- one step ------------------------------------------------------------
-    def _try_step(self, h: float) -> bool:
+    def _step_impl(self, h_s: float) -> StepOutcome:
+        return self._step_numba(h_s) if self._compiled is not None else self._step_numpy(h_s)
+
+    def _retry_size(self, h_s: float, outcome: StepOutcome) -> float:
+        self._start = None
+        self._start_mats = None
+        if outcome.status is StepStatus.NOT_CONVERGED:
+            return 0.5 * h_s
+        return h_s * max(0.2, 0.9 * outcome.error_ratio ** (-1.0 / 3.0))
+
+    def _first_size(self, left_s: float, h_s: float) -> float:
+        sub = min(self._h, left_s)
+        if left_s - sub < 0.1 * sub:  # never leave a sliver: its quadratic fit of g is all round-off
+            sub = left_s
+        return sub
+
+    def _after_accept(self, h_s: float, outcome: StepOutcome) -> None:
+        err = outcome.error_ratio
+        grow = 2.0 if err == 0.0 else min(2.0, 0.9 * err ** (-1.0 / 3.0))
+        self._h = min(self.dt_s, h_s * grow) if h_s >= self._h * 0.999 else min(self.dt_s, self._h, h_s * grow)
+
+    def _accept(self, h: float, q1: Array, v1: Array, a1: Array) -> None:
+        t0 = self._t
+        self._prev = (t0, h, self._q, self._v, self._a)
+        self._t, self._q, self._v, self._a = t0 + h, q1, v1, a1
+
+    def _step_numba(self, h: float) -> StepOutcome:
+        from liftsim_ros.physics import kernel_steps as ks
+        from liftsim_ros.physics.kernel import frame_block
+
+        cm = self._compiled
+        assert cm is not None
+        t0, tm, t1 = self._t, self._t + 0.5 * h, self._t + h
+        fr0 = self._start_frame if self._start_frame is not None else self._frame(t0)
+        frm, fr1 = self._frame(tm), self._frame(t1)
+        blocks = [frame_block(f) for f in (fr0, frm, fr1)]
+        fbs = np.stack([b[0] for b in blocks])
+        xis = np.stack([b[1] for b in blocks])
+        cars = np.array([b[2] for b in blocks])
+        n = self.model.n_dof
+        warm = self.warm_modes and self._modes is not None
+        u0 = self._modes if warm and self._modes is not None else np.eye(n)
+        bm = self.balance
+        have_start = self._start_mats is not None
+        start = self._start_mats if self._start_mats is not None else self._no_start
+        w = time.perf_counter()
+        code, err, q1, v1, a1, iters, lam0, totals, u, how, bal, end = ks.modal_step(
+            cm.data, fbs, xis, cars, cm.cv, cm.cv_len, cm.cv_state, self._q, self._v, self._a, h, self.tol,
+            self.max_iter, self.atol_m, self.rtol, u0, warm, self.jacobi_tol, self.jacobi_sweeps,
+            ENERGY_MODE_CODES[bm.mode], bm.rtol_per_s, bm.atol_j, start, have_start,
+        )  # fmt: skip
+        self.stats.kernel_s += time.perf_counter() - w
+        self.stats.assemblies += 2 if have_start else 3
+        if bal[0] >= 0.0:  # the balance was computed (1) or skipped for a slack rope (0): book it as check() would
+            bm.record(StepBalance(float(bal[1]), float(bal[2]), float(bal[3])) if bal[0] > 0.0 else None, h)
+        self._modes = u
+        self.stats.iterations += iters
+        self.stats.force_evaluations += 1 + 2 * iters + (1 if code == ks.CODE_ACCEPTED else 0)
+        if how >= 0:
+            self.stats.eigen_updates += 1
+        else:
+            self.stats.eigen_full += 1
+        if code == ks.CODE_NOT_POSITIVE:
+            raise SolverFailedError(
+                f"tangent stiffness not positive at t = {tm:.6f} s (lowest ω² = {lam0:.3g} 1/s²): "
+                "a rope went slack or the step is too large"
+            )
+        if code == ks.CODE_NON_FINITE:
+            raise NonFiniteStateError(f"state became non-finite in the step from t = {t0:.6f} s (h = {h:g} s)")
+        if code == ks.CODE_NOT_CONVERGED:
+            return NOT_CONVERGED
+        if code == ks.CODE_TOO_INACCURATE:
+            return StepOutcome(StepStatus.TOO_INACCURATE, float(err))
+        self._record_tension(t1, np.minimum(fr1.tension_top_n, fr1.tension_bot_n), totals)
+        self._accept(h, q1, v1, a1)
+        self.balance.accept()
+        self._start_frame = fr1
+        self._start_mats = end
+        return StepOutcome(StepStatus.ACCEPTED, float(err))
+
+    def _step_numpy(self, h: float) -> StepOutcome:
         model = self.model
         t0, tm, t1 = self._t, self._t + 0.5 * h, self._t + h
         start = self._start if self._start is not None else self._assemble(t0)
@@ -151,6 +284,7 @@ class ModalStepper(StepperBase):
             lam, phi = _generalized_eigh(Kbar, Mbar)
         except np.linalg.LinAlgError as exc:
             raise SolverFailedError(f"modal decomposition failed at t = {tm:.6f} s: {exc}") from None
+        self.stats.eigen_full += 1
         if lam[0] <= 0.0:
             raise SolverFailedError(
                 f"tangent stiffness not positive at t = {tm:.6f} s (lowest ω² = {lam[0]:.3g} 1/s²): "
@@ -196,10 +330,10 @@ class ModalStepper(StepperBase):
             if change <= self.tol * (1.0 + np.max(np.abs(eta1))):
                 break
             if it >= 2 and not change < 2.0 * last_change:
-                return False  # the fixed point diverges at this step size (or went non-finite): refuse early
+                return NOT_CONVERGED  # the fixed point diverges at this step size (or went non-finite)
             last_change = change
         else:
-            return False
+            return NOT_CONVERGED
         if not (np.all(np.isfinite(q1)) and np.all(np.isfinite(v1))):
             raise NonFiniteStateError(f"state became non-finite in the step from t = {t0:.6f} s (h = {h:g} s)")
         # local error estimate: the same step with g linear in time (second order)
@@ -209,16 +343,20 @@ class ModalStepper(StepperBase):
         y0l, dy0l = eta0 - p0l, deta0 - p1l
         eta1l = ec[1] * y0l + es[1] * (dy0l + d * y0l) + p0l + p1l * h
         err_q = phi @ (eta1 - eta1l)
-        self._err = float(np.max(np.abs(err_q) / (self.atol_m + self.rtol * np.abs(q1))))
-        if self._err > 1.0:
-            return True  # converged, but too inaccurate: the caller shrinks the step
+        err = float(np.max(np.abs(err_q) / (self.atol_m + self.rtol * np.abs(q1))))
+        # growth sentinel: the step's energy balance (physics/energy_balance.py); energy the inputs do not
+        # account for counts as error, so an unresolved step that pumps energy is refused
+        nodes = [start, (frm, mm, bm), (fr1, m1, b1)]
+        err = max(err, self.balance.check(model, nodes, [(q0, v0), (qm, vm), (q1, v1)], h))
+        if err > 1.0:
+            return StepOutcome(StepStatus.TOO_INACCURATE, err)  # converged, but too inaccurate
         # the end acceleration from the equations themselves (consistent start for the next step)
         a1 = np.asarray(np.linalg.solve(m1.M, self._force(fr1, m1, b1, q1, v1)), dtype=float)
         self._check_tension(fr1, q1, b1)
-        self._prev = (t0, h, q0, v0, a0)
-        self._t, self._q, self._v, self._a = t1, q1, v1, a1
+        self._accept(h, q1, v1, a1)
+        self.balance.accept()
         self._start = (fr1, m1, b1)
-        return True
+        return StepOutcome(StepStatus.ACCEPTED, err)
 
     def _check_tension(self, fr: InputFrame, q: Array, bnd0: Array) -> None:
         t_min, slack = check_tension(self.model, fr, q, bnd0)
@@ -265,41 +403,8 @@ class ModalStepper(StepperBase):
             self._t, self._q, self._v, self._a = self.t_s, self.q.copy(), self.v.copy(), self.last_acc.copy()
             self._prev = None
             self._start = None
-
-    def step(self, h: float | None = None) -> None:
-        """Advance the internal state by h (default ``dt_s``) in error-controlled sub-steps.
-
-        Each sub-step's local error is estimated by the difference between the
-        quadratic (fourth-order) and the linear (second-order) collocation of
-        the forcing; a sub-step whose error exceeds ``atol_m + rtol·|q|`` is
-        redone at a smaller step, and the next one is grown again up to ``dt_s``.
-        """
-        if self.status != "ok":
-            raise SolverFailedError(f"stepper failed earlier ({self.message}); create a new one")
-        h = self.dt_s if h is None else h
-        target = self._t + h
-        try:
-            while self._t < target - 1e-9:  # (summed sub-steps drift by ~1e-12 s)
-                left = target - self._t
-                sub = min(self._h, left)
-                if left - sub < 0.1 * sub:  # never leave a sliver: its quadratic fit of g is all round-off
-                    sub = left
-                while True:
-                    ok = self._try_step(sub)
-                    if ok and self._err <= 1.0:
-                        break
-                    self._start = None
-                    self.stats.rejected += 1
-                    sub *= 0.5 if not ok else max(0.2, 0.9 * self._err ** (-1.0 / 3.0))
-                    if sub < self.min_dt_s:
-                        raise SolverFailedError(f"no convergence at t = {self._t:.6f} s even with h = {sub:g} s")
-                self.stats.steps += 1
-                grow = 2.0 if self._err == 0.0 else min(2.0, 0.9 * self._err ** (-1.0 / 3.0))
-                self._h = min(self.dt_s, sub * grow) if sub >= self._h * 0.999 else min(self.dt_s, self._h, sub * grow)
-        except SimulationError as exc:
-            self.status = "failed"
-            self.message = str(exc)
-            raise
+            self._start_frame = None
+            self._start_mats = None
 
     def advance_to(self, t_s: float) -> None:
         """Make the output state (``q``, ``v``, ``last_acc``, ``t_s``) that at ``t_s``.

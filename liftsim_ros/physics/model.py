@@ -342,14 +342,14 @@ class RopeCarModel:
         nm = self.params.n_modes
         mode_diag = np.zeros((nm + 2, nm + 2))
         mode_diag[1:-1, 1:-1] = np.diag(np.arange(1, nm + 1, dtype=float))
-        m_mats = {MSlot.INERTIA: (b.P0, (0, 1))}
-        c_mats = {
+        m_mats: dict[int, tuple[Array, tuple[int, ...]]] = {MSlot.INERTIA: (b.P0, (0, 1))}
+        c_mats: dict[int, tuple[Array, tuple[int, ...]]] = {
             CSlot.CORIOLIS_C0: (b.D0, (0, 1)),
             CSlot.CORIOLIS_C1: (b.D1, (0, 1)),
             CSlot.DAMPING_IN_PLANE: (mode_diag, (0,)),
             CSlot.DAMPING_OUT_OF_PLANE: (mode_diag, (1,)),
         }
-        k_mats = {
+        k_mats: dict[int, tuple[Array, tuple[int, ...]]] = {
             KSlot.CENTRIFUGAL_C0C0: (b.S0, (0, 1)),
             KSlot.CENTRIFUGAL_C0C1: (b.S1, (0, 1)),
             KSlot.CENTRIFUGAL_C1C1: (b.S2, (0, 1)),
@@ -514,6 +514,10 @@ class RopeCarModel:
         section's own first mode (:mod:`.damping`, docs/model.md "Damping")."""
         p = self.params
         return damping_per_mode(self._f1_ratio, fr.tension_top_n, fr.tension_bot_n, p.mass_per_length_kg_m, p.n_ropes)
+
+    def reset_damping_cache(self) -> None:
+        """Forget the vertical modal damping so the next assembly recomputes it."""
+        self._cv_lengths = None
 
     @property
     def rhs_evaluations(self) -> int:

@@ -23,9 +23,12 @@ raises :class:`~liftsim_ros.errors.SolverFailedError`.
 
 from __future__ import annotations
 
+import os
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from enum import Enum
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from scipy.linalg.lapack import dgetrf as _getrf
@@ -33,6 +36,9 @@ from scipy.linalg.lapack import dgetrs as _getrs
 
 from liftsim_ros.errors import NonFiniteStateError, SimulationError, SlackRopeError, SolverFailedError
 from liftsim_ros.physics.model import Array, InputFrame, Inputs, RopeCarModel
+
+if TYPE_CHECKING:
+    from liftsim_ros.physics.kernel import CompiledModel
 
 
 def check_tension(model: RopeCarModel, fr: InputFrame, q: Array, bnd0: Array) -> tuple[float, list[str]]:
@@ -42,17 +48,24 @@ def check_tension(model: RopeCarModel, fr: InputFrame, q: Array, bnd0: Array) ->
     :class:`~liftsim_ros.errors.SlackRopeError` naming it; with it on (default)
     the model holds the section at zero tension and the caller records it.
     """
+    quasi = np.minimum(fr.tension_top_n, fr.tension_bot_n)
     if not model.params.nonlinear:
-        return float(np.min(np.minimum(fr.tension_top_n, fr.tension_bot_n))), []
+        return float(np.min(quasi)), []
     dyn = model.dynamic_tension_per_rope_n(fr, np.concatenate([q, bnd0]))
-    total = np.minimum(fr.tension_top_n, fr.tension_bot_n) + dyn
+    return tension_verdict(model, fr.t_s, quasi, quasi + dyn)
+
+
+def tension_verdict(model: RopeCarModel, t_s: float, quasi: Array, total: Array) -> tuple[float, list[str]]:
+    """:func:`check_tension` from the per-section quasi-static and total tensions (also the compiled path's)."""
+    if not model.params.nonlinear:
+        return float(np.min(quasi)), []
     k = int(np.argmin(total))
     slack = [model.params.section_names[i] for i in np.nonzero(total <= 0.0)[0]]
     if slack and not model.params.slack_clip:
         name = model.params.section_names[k]
         raise SlackRopeError(
-            f"rope section {name} went slack at t = {fr.t_s:.3f} s: total tension {total[k]:.1f} N per rope "
-            f"(quasi-static {min(fr.tension_top_n[k], fr.tension_bot_n[k]):.1f} N, dynamic {dyn[k]:.1f} N); "
+            f"rope section {name} went slack at t = {t_s:.3f} s: total tension {total[k]:.1f} N per rope "
+            f"(quasi-static {quasi[k]:.1f} N, dynamic {total[k] - quasi[k]:.1f} N); "
             "the taut-string model does not hold past this point"
         )
     return float(total[k]), slack
@@ -87,16 +100,65 @@ class SlackLog:
 
 @dataclass
 class StepperStats:
-    """Counters: accepted steps, rejected (halved) steps, assemblies, fixed-point iterations."""
+    """Counters: accepted steps, rejected (retried) steps, assemblies, fixed-point iterations, force
+    evaluations R(t, q, v) (each one assembly-free residual, the stepper's unit of work), and for the modal
+    stepper how its modes were found (full decompositions, warm-started Jacobi updates). ``kernel_s``: wall
+    time inside the compiled step calls (0 on the numpy kernel); ``frames_s``: in the inputs' frames (both for
+    the bench's phase split)."""
 
     steps: int = 0
     rejected: int = 0
     assemblies: int = 0
     iterations: int = 0
+    force_evaluations: int = 0
+    eigen_full: int = 0
+    eigen_updates: int = 0
+    kernel_s: float = 0.0
+    frames_s: float = 0.0
+
+
+class StepStatus(Enum):
+    """What one attempted step came to."""
+
+    ACCEPTED = "accepted"
+    TOO_INACCURATE = "too_inaccurate"  # converged, but the error estimate exceeds the tolerance
+    NOT_CONVERGED = "not_converged"  # the implicit / fixed-point iteration did not converge at this size
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    """The typed result of :meth:`StepperBase._step_impl`: status and the error estimate over its tolerance
+    (1.0 = at tolerance; 0.0 where the method has no estimate)."""
+
+    status: StepStatus
+    error_ratio: float = 0.0
+
+
+ACCEPTED = StepOutcome(StepStatus.ACCEPTED)
+NOT_CONVERGED = StepOutcome(StepStatus.NOT_CONVERGED)
+
+KERNELS: tuple[str, ...] = ("numpy", "numba")
+
+
+def default_kernel() -> str:
+    """The step kernel used when none is given: ``$LIFTSIM_KERNEL`` if set, else 'numpy'."""
+    name = os.environ.get("LIFTSIM_KERNEL", "numpy")
+    if name not in KERNELS:
+        raise ValueError(f"LIFTSIM_KERNEL = {name!r}: must be one of {', '.join(KERNELS)}")
+    return name
 
 
 class StepperBase:
-    """The state, settings and counters every stepper starts with (validated)."""
+    """State, settings, counters and the step loop every stepper shares (after scipy's ``OdeSolver``).
+
+    :meth:`step` owns ``status`` and the counters: it asks :meth:`_step_impl` for one attempt of a
+    given size, which returns a :class:`StepOutcome`; a rejected attempt is retried at the size
+    :meth:`_retry_size` gives until ``min_dt_s``; errors raised inside mark the stepper failed.
+    ``kernel``: 'numpy' (the reference implementation) or 'numba' (the compiled one, :mod:`.kernel`).
+    """
+
+    #: sub-steps closer than this to the target end the step (summed sub-steps drift by round-off)
+    time_eps_s = 1e-12
 
     def __init__(
         self,
@@ -109,12 +171,17 @@ class StepperBase:
         tol: float,
         max_iter: int,
         min_dt_s: float,
+        kernel: str | None = None,
     ):
         if not dt_s > 0.0:
             raise ValueError(f"dt_s = {dt_s!r}: must be > 0")
+        kernel = default_kernel() if kernel is None else kernel
+        if kernel not in KERNELS:
+            raise ValueError(f"kernel = {kernel!r}: must be one of {', '.join(KERNELS)}")
         n = model.n_dof
         self.model = model
         self.inputs = inputs
+        self.kernel = kernel
         self.t_s = float(t0_s)
         self.q = np.zeros(n) if q0 is None else np.array(q0, dtype=float)
         self.v = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
@@ -130,6 +197,68 @@ class StepperBase:
         self.last_acc: Array = np.zeros(n)
         self.min_tension_n = np.inf
         self.slack = SlackLog()
+        self._compiled: CompiledModel | None = None
+        if kernel == "numba":
+            from liftsim_ros.physics.kernel import CompiledModel
+
+            self._compiled = CompiledModel(model)
+
+    # -- the loop ------------------------------------------------------------------------------
+    @property
+    def internal_t_s(self) -> float:
+        """Time of the integrated state (ahead of ``t_s`` for a stepper with dense output)."""
+        return self.t_s
+
+    def step(self, h: float | None = None) -> None:
+        """Advance the integrated state by h (default ``dt_s``) in accepted sub-steps."""
+        if self.status != "ok":
+            raise SolverFailedError(f"stepper failed earlier ({self.message}); create a new one")
+        h = self.dt_s if h is None else h
+        target = self.internal_t_s + h
+        try:
+            while self.internal_t_s < target - self.time_eps_s:
+                sub = self._first_size(target - self.internal_t_s, h)
+                while True:
+                    outcome = self._step_impl(sub)
+                    if outcome.status is StepStatus.ACCEPTED:
+                        break
+                    self.stats.rejected += 1
+                    sub = self._retry_size(sub, outcome)
+                    if sub < self.min_dt_s:
+                        raise SolverFailedError(self._stall_message(sub))
+                self.stats.steps += 1
+                self._after_accept(sub, outcome)
+        except SimulationError as exc:
+            self.status = "failed"
+            self.message = str(exc)
+            raise
+
+    def _first_size(self, left_s: float, h_s: float) -> float:
+        return min(h_s, left_s)
+
+    def _retry_size(self, h_s: float, outcome: StepOutcome) -> float:
+        return 0.5 * h_s
+
+    def _after_accept(self, h_s: float, outcome: StepOutcome) -> None:
+        return None
+
+    def _stall_message(self, h_s: float) -> str:
+        return f"no convergence at t = {self.internal_t_s:.6f} s even with h = {h_s:g} s"
+
+    def _step_impl(self, h_s: float) -> StepOutcome:
+        raise NotImplementedError
+
+    # -- shared helpers --------------------------------------------------------------------------
+    def _frame(self, t_s: float) -> InputFrame:
+        w = time.perf_counter()
+        fr = self.inputs.frame(t_s)
+        self.stats.frames_s += time.perf_counter() - w
+        return fr
+
+    def _record_tension(self, t_s: float, quasi: Array, total: Array) -> None:
+        t_min, slack = tension_verdict(self.model, t_s, quasi, total)
+        self.min_tension_n = min(self.min_tension_n, t_min)
+        self.slack.update(t_s, slack)
 
 
 class MidpointStepper(StepperBase):
@@ -143,6 +272,7 @@ class MidpointStepper(StepperBase):
         (static equilibrium, straight ropes) by default.
     dt_s : nominal step.
     tol : relative convergence tolerance of the fixed-point iteration.
+    kernel : 'numpy' (reference) or 'numba' (compiled; default :func:`default_kernel`).
     """
 
     def __init__(
@@ -156,34 +286,68 @@ class MidpointStepper(StepperBase):
         tol: float = 1e-8,
         max_iter: int = 10,
         min_dt_s: float = 1e-5,
+        kernel: str | None = None,
     ):
-        super().__init__(model, inputs, t0_s, q0, v0, dt_s, tol, max_iter, min_dt_s)
+        super().__init__(model, inputs, t0_s, q0, v0, dt_s, tol, max_iter, min_dt_s, kernel)
 
-    def _fail(self, exc: Exception) -> None:
-        self.status = "failed"
-        self.message = str(exc)
+    def _stall_message(self, h_s: float) -> str:
+        return f"fixed-point iteration did not converge at t = {self.t_s:.6f} s even with h = {h_s:g} s"
 
-    def _try_step(self, h: float) -> bool:
-        """One implicit-midpoint step; False if the Newton iteration does not converge.
+    def _step_impl(self, h_s: float) -> StepOutcome:
+        """One implicit-midpoint step.
 
         Solves R(v_m) = (2/h) M (v_m − v_n) + C v_m + K q_m − F − f_nl(q_m) = 0 with
         q_m = q_n + (h/2) v_m by a modified Newton iteration whose matrix
         (2/h) M + C + (h/2)(K − J_nl) is factorised once, J_nl at the predictor.
         """
-        model = self.model
-        tm = self.t_s + 0.5 * h
-        fr = self.inputs.frame(tm)
-        mats, bnd = model.matrices(fr)
+        fr = self._frame(self.t_s + 0.5 * h_s)
         self.stats.assemblies += 1
+        result = self._step_numba(fr, h_s) if self._compiled is not None else self._step_numpy(fr, h_s)
+        if result is None:
+            return NOT_CONVERGED
+        q_new, v_new, totals = result
+        self._record_tension(self.t_s + h_s, np.minimum(fr.tension_top_n, fr.tension_bot_n), totals)
+        self.last_acc = (v_new - self.v) / h_s
+        self.q, self.v = q_new, v_new
+        self.t_s += h_s
+        return ACCEPTED
+
+    def _non_finite(self, h_s: float) -> NonFiniteStateError:
+        return NonFiniteStateError(f"state became non-finite in the step from t = {self.t_s:.6f} s (h = {h_s:g} s)")
+
+    def _step_numba(self, fr: InputFrame, h: float) -> tuple[Array, Array, Array] | None:
+        from liftsim_ros.physics import kernel_steps as ks
+        from liftsim_ros.physics.kernel import frame_block
+
+        cm = self._compiled
+        assert cm is not None
+        fb, xi, car = frame_block(fr)
+        w = time.perf_counter()
+        code, q_new, v_new, iters, totals = ks.midpoint_step(
+            cm.data, fb, xi, car, cm.cv, cm.cv_len, cm.cv_state, self.q, self.v, self.last_acc, h, self.tol,
+            self.max_iter,
+        )  # fmt: skip
+        self.stats.kernel_s += time.perf_counter() - w
+        self.stats.iterations += iters
+        self.stats.force_evaluations += iters
+        if code == ks.CODE_NOT_CONVERGED:
+            return None
+        if code == ks.CODE_NON_FINITE:
+            raise self._non_finite(h)
+        return q_new, v_new, totals
+
+    def _step_numpy(self, fr: InputFrame, h: float) -> tuple[Array, Array, Array] | None:
+        model = self.model
+        mats, bnd = model.matrices(fr)
         M, C, K = mats.M, mats.C, mats.K
         bnd0 = bnd[:, 0]
-        nonlinear = model.params.nonlinear
         A = (2.0 / h) * M + C + (0.5 * h) * K
         base = (2.0 / h) * (M @ self.v) + mats.F - K @ self.q
-        if not nonlinear:
+        if not model.params.nonlinear:
             lu, piv, _ = _getrf(A, overwrite_a=True)
             vm = _getrs(lu, piv, base)[0]
             self.stats.iterations += 1
+            self.stats.force_evaluations += 1
         else:
             vm = self.v + 0.5 * h * self.last_acc  # predictor: v at the midpoint
             x_ext = np.concatenate([self.q + (0.5 * h) * vm, bnd0])
@@ -191,6 +355,7 @@ class MidpointStepper(StepperBase):
             lu, piv, _ = _getrf(A - (0.5 * h) * J, overwrite_a=False)
             for _ in range(self.max_iter):
                 self.stats.iterations += 1
+                self.stats.force_evaluations += 1
                 x_ext[: model.n_dof] = self.q + (0.5 * h) * vm
                 resid = A @ vm - base - model.nonlinear_force(fr, x_ext)
                 dv = _getrs(lu, piv, resid)[0]
@@ -198,39 +363,17 @@ class MidpointStepper(StepperBase):
                 if np.max(np.abs(dv)) <= self.tol * (1.0 + np.max(np.abs(vm))):
                     break
             else:
-                return False
+                return None
         q_new = self.q + h * vm
         v_new = 2.0 * vm - self.v
         if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new))):
-            raise NonFiniteStateError(f"state became non-finite in the step from t = {self.t_s:.6f} s (h = {h:g} s)")
-        t_min, slack = check_tension(model, fr, q_new, bnd0)
-        self.min_tension_n = min(self.min_tension_n, t_min)
-        self.slack.update(self.t_s + h, slack)
-        self.last_acc = (v_new - self.v) / h
-        self.q, self.v = q_new, v_new
-        self.t_s += h
-        return True
-
-    def step(self, h: float | None = None) -> None:
-        """One step of length h (default ``dt_s``), halving on non-convergence."""
-        if self.status != "ok":
-            raise SolverFailedError(f"stepper failed earlier ({self.message}); create a new one")
-        h = self.dt_s if h is None else h
-        target = self.t_s + h
-        try:
-            while self.t_s < target - 1e-12:
-                sub = min(h, target - self.t_s)
-                while not self._try_step(sub):
-                    self.stats.rejected += 1
-                    sub *= 0.5
-                    if sub < self.min_dt_s:
-                        raise SolverFailedError(
-                            f"fixed-point iteration did not converge at t = {self.t_s:.6f} s even with h = {sub:g} s"
-                        )
-                self.stats.steps += 1
-        except SimulationError as exc:
-            self._fail(exc)
-            raise
+            raise self._non_finite(h)
+        quasi = np.minimum(fr.tension_top_n, fr.tension_bot_n)
+        if model.params.nonlinear:
+            totals = quasi + model.dynamic_tension_per_rope_n(fr, np.concatenate([q_new, bnd0]))
+        else:
+            totals = quasi
+        return q_new, v_new, totals
 
     def advance_to(self, t_s: float) -> None:
         """Step until ``t_s`` exactly (the last step is shortened to land on it)."""
@@ -238,6 +381,18 @@ class MidpointStepper(StepperBase):
             raise ValueError(f"t_s = {t_s!r}: must not be before the stepper's time {self.t_s!r}")
         while self.t_s < t_s - 1e-12:
             self.step(min(self.dt_s, t_s - self.t_s))
+
+
+_WARM: list[float] = []
+
+
+def warm_up_once() -> float:
+    """Compile (or load from numba's disk cache) the compiled kernel once per process; seconds it took."""
+    if not _WARM:
+        from liftsim_ros.physics.kernel_steps import warm_up
+
+        _WARM.append(warm_up())
+    return _WARM[0]
 
 
 class Stepper(Protocol):
@@ -264,14 +419,19 @@ def make_stepper(
     q0: Array | None = None,
     v0: Array | None = None,
     dt_s: float | None = None,
+    kernel: str | None = None,
 ) -> Stepper:
-    """A stepper by name: 'modal' (default, dt 0.1 s) or 'midpoint' (dt 0.02 s)."""
+    """A stepper by name: 'modal' (default, dt 0.1 s) or 'midpoint' (dt 0.02 s); ``kernel`` 'numpy' | 'numba'
+    (default :func:`default_kernel`). The compiled kernel is warmed up (:func:`warm_up_once`) here, so a
+    twin or forecast that builds its stepper before its loop starts never compiles inside it."""
+    if (default_kernel() if kernel is None else kernel) == "numba":
+        warm_up_once()
     if method == "modal":
         from liftsim_ros.physics.modal_stepper import ModalStepper
 
-        return ModalStepper(model, inputs, t0_s, q0, v0, 0.1 if dt_s is None else dt_s)
+        return ModalStepper(model, inputs, t0_s, q0, v0, 0.1 if dt_s is None else dt_s, kernel=kernel)
     if method == "midpoint":
-        return MidpointStepper(model, inputs, t0_s, q0, v0, 0.02 if dt_s is None else dt_s)
+        return MidpointStepper(model, inputs, t0_s, q0, v0, 0.02 if dt_s is None else dt_s, kernel=kernel)
     raise ValueError(f"method = {method!r}: must be 'modal' or 'midpoint'")
 
 
@@ -298,6 +458,7 @@ def simulate(
     v0: Array | None = None,
     progress: Callable[[float], None] | None = None,
     method: str = "modal",
+    kernel: str | None = None,
 ) -> SimResult:
     """Batch run from t0 to t_end, sampling every ``out_dt_s``.
 
@@ -305,7 +466,7 @@ def simulate(
     fourth order, default step 0.1 s) or 'midpoint' (:class:`MidpointStepper`,
     second order, default step 0.02 s).
     """
-    stepper = make_stepper(model, inputs, method, t0_s, q0, v0, dt_s)
+    stepper = make_stepper(model, inputs, method, t0_s, q0, v0, dt_s, kernel)
     times = np.arange(t0_s, t_end_s + 0.5 * out_dt_s, out_dt_s)
     times[-1] = min(times[-1], t_end_s)
     q = np.empty((times.size, model.n_dof))

@@ -1,0 +1,701 @@
+"""The model's compiled inner loop (numba): assembly, stretching forces and Jacobian, tension check.
+
+Same algorithm as :class:`~liftsim_ros.physics.model.RopeCarModel` (the numpy
+reference, which stays the definition; ``test/test_kernel.py`` holds the two
+equal to 1e-12), with the constant patterns stored as coordinate lists so an
+assembly touches only their non-zeros. The steppers' compiled steps are in
+:mod:`.kernel_steps`.
+
+Data passed to the compiled functions:
+
+- :class:`KernelData`: everything constant about one model (built once by
+  :func:`kernel_data`);
+- a *frame block* ``fb`` of shape ``(N_FRAME_ROWS, n_sections)``: the rows
+  ``ROW_*`` of :class:`~liftsim_ros.physics.model.InputFrame`, plus ``xi``
+  (its ``end_xi``, ``(2, n_sections, 2, 3)``) and the car's acceleration;
+- the vertical modal-damping cache ``cv`` (n_vert, n_vert), ``cv_len``
+  (n_sections,), ``cv_state`` ([valid, refreshes]) updated in place, refreshed
+  on the same criterion as the reference (:data:`~liftsim_ros.physics.model.CV_REFRESH_REL_LENGTH`).
+
+The first call compiles (cached on disk by numba, ``cache=True``);
+:func:`~liftsim_ros.physics.kernel_steps.warm_up` does it ahead of a real-time loop.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from liftsim_ros.physics.model import CSlot, InputFrame, KSlot, MSlot, RopeCarModel
+
+Array = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+ROW_L, ROW_LD, ROW_LDD, ROW_ZT, ROW_ZTD, ROW_ZTDD, ROW_W, ROW_WD, ROW_TT, ROW_TB = range(10)
+N_FRAME_ROWS = 10
+
+
+class KernelData(NamedTuple):
+    """A model's constants as plain arrays for the compiled functions (see :func:`kernel_data`)."""
+
+    n: int
+    ne: int
+    n_sec: int
+    nv: int
+    vb: int
+    nonlinear: int
+    slack_clip: int
+    # pattern non-zeros: target 0 = M, 1 = C, 2 = K; coefficient index into [cm, cc, ck]
+    nz_target: IntArray
+    nz_row: IntArray
+    nz_col: IntArray
+    nz_coef: IntArray
+    nz_val: Array
+    # the TENSION_TOP pattern of each section on the DOF columns (Jacobian)
+    ga0_sec: IntArray
+    ga0_row: IntArray
+    ga0_col: IntArray
+    ga0_val: Array
+    M0: Array
+    C0: Array
+    K0: Array
+    slot_pl: IntArray
+    slot_sec: IntArray
+    slot_end: IntArray
+    slot_ground: IntArray
+    j_dof: IntArray
+    j_pl: IntArray
+    j_sec: IntArray
+    j_end: IntArray
+    j_k: Array
+    j_c: Array
+    j_to_building: IntArray
+    nm_total: Array  # n m per section
+    n_ropes: Array
+    mpl: Array
+    zeta_lat: Array  # (2, n_sec)
+    nEA: Array
+    ea_one: Array
+    ratio: Array
+    k_series: Array
+    has_series: int
+    ext: IntArray  # (2, n_sec, N + 2)
+    A0: Array
+    grouped: int
+    G: Array
+    lead: IntArray
+    inc: Array
+    KV: Array
+    MV: Array
+    lump: int
+    rigid: Array
+    has_rigid: int
+    ff_dof: int
+    sd: Array
+    has_sd: int
+    general_vertical: int
+    kv_extra: Array
+    mv_sqrt: Array
+    zeta_v: float
+    cv_threshold: float
+    f1_eps: Array  # the damping's fundamental-ratio table F_N(ε) (physics/damping.py)
+    f1_ratio: Array
+
+
+def kernel_data(model: RopeCarModel) -> KernelData:
+    """Pack a model's constants (patterns as coordinate lists) for the compiled functions."""
+    from liftsim_ros.physics.model import CV_REFRESH_REL_LENGTH
+
+    p = model.params
+    n, ne, n_sec, nv = model.n_dof, model.n_ext, p.n_sections, model.n_vert
+    n_m, n_c, n_k = len(MSlot), len(CSlot), len(KSlot)
+    offsets = (0, n_sec * n_m, n_sec * (n_m + n_c))
+    tg, rr, cc, co, vv = [], [], [], [], []
+    for target, pat, n_slots in ((0, model.pattern_M, n_m), (1, model.pattern_C, n_c), (2, model.pattern_K, n_k)):
+        for i in range(n_sec):
+            for s in range(n_slots):
+                mat = pat[i, s].reshape(n, ne)
+                r, c = np.nonzero(mat)
+                tg.append(np.full(r.size, target))
+                rr.append(r)
+                cc.append(c)
+                co.append(np.full(r.size, offsets[target] + i * n_slots + s))
+                vv.append(mat[r, c])
+    a_sec, a_row, a_col, a_val = [], [], [], []
+    for i in range(n_sec):
+        mat = model.pattern_K[i, KSlot.TENSION_TOP].reshape(n, ne)[:, :n]
+        r, c = np.nonzero(mat)
+        a_sec.append(np.full(r.size, i))
+        a_row.append(r)
+        a_col.append(c)
+        a_val.append(mat[r, c])
+    junc = model._junc_idx
+    ints = lambda xs: np.ascontiguousarray(np.concatenate(xs) if xs else np.zeros(0), dtype=np.int64)  # noqa: E731
+    flts = lambda xs: np.ascontiguousarray(np.concatenate(xs) if xs else np.zeros(0), dtype=np.float64)  # noqa: E731
+    f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
+    i64 = lambda a: np.ascontiguousarray(a, dtype=np.int64)  # noqa: E731
+    rigid = p.vertical_rigid_mode
+    sd = p.vertical_section_damping
+    return KernelData(
+        n=n, ne=ne, n_sec=n_sec, nv=nv, vb=model.vert_base,
+        nonlinear=int(p.nonlinear), slack_clip=int(p.slack_clip),
+        nz_target=ints(tg), nz_row=ints(rr), nz_col=ints(cc), nz_coef=ints(co), nz_val=flts(vv),
+        ga0_sec=ints(a_sec), ga0_row=ints(a_row), ga0_col=ints(a_col), ga0_val=flts(a_val),
+        M0=f64(model._M0), C0=f64(model._C0), K0=f64(model._K0),
+        slot_pl=i64(model._slot_pl), slot_sec=i64(model._slot_sec), slot_end=i64(model._slot_end),
+        slot_ground=i64(model._slot_ground),
+        j_dof=i64([j[1] for j in junc]), j_pl=i64([j[0] for j in junc]), j_sec=i64([j[3] for j in junc]),
+        j_end=i64([j[4] for j in junc]), j_k=f64([j[2].stiffness_n_m for j in junc]),
+        j_c=f64([j[2].damping_n_s_m for j in junc]), j_to_building=i64([int(j[2].to_building) for j in junc]),
+        nm_total=f64(model._nm), n_ropes=f64(p.n_ropes), mpl=f64(p.mass_per_length_kg_m),
+        zeta_lat=f64(p.lateral_damping_ratio), nEA=f64(model._nEA), ea_one=f64(p.ea_one_rope_n),
+        ratio=f64(model._ratio), k_series=f64(model._k_series), has_series=int(model._has_series),
+        ext=i64(model.ext), A0=f64(model.basis.A0), grouped=int(model._grouped), G=f64(model._G),
+        lead=i64(model._lead), inc=f64(model._inc), KV=f64(model._KV), MV=f64(model._MV),
+        lump=int(p.vertical_lump_rope_mass),
+        rigid=f64(np.zeros(nv) if rigid is None else rigid), has_rigid=int(rigid is not None),
+        ff_dof=int(p.vertical_feedforward_dof),
+        sd=f64(np.zeros((2, n_sec)) if sd is None else sd), has_sd=int(sd is not None),
+        general_vertical=int(model._general_vertical), kv_extra=f64(model._kv_extra), mv_sqrt=f64(model._mv_sqrt),
+        zeta_v=float(p.vertical_damping_ratio), cv_threshold=float(CV_REFRESH_REL_LENGTH),
+        f1_eps=f64(model._f1_ratio.eps), f1_ratio=f64(model._f1_ratio.ratio),
+    )  # fmt: skip
+
+
+def frame_block(fr: InputFrame) -> tuple[Array, Array, float]:
+    """An input frame as (frame block ``(N_FRAME_ROWS, n_sections)``, end_xi, car acceleration)."""
+    fb = np.array(
+        [
+            fr.length_m, fr.length_rate_m_s, fr.length_acc_m_s2, fr.z_top_m, fr.z_top_rate_m_s,
+            fr.z_top_acc_m_s2, fr.w_m_s, fr.w_rate_m_s2, fr.tension_top_n, fr.tension_bot_n,
+        ],
+        dtype=np.float64,
+    )  # fmt: skip
+    return fb, np.ascontiguousarray(fr.end_xi, dtype=np.float64), float(fr.car[2])
+
+
+# ---------------------------------------------------------------------------------------------
+# compiled pieces
+# ---------------------------------------------------------------------------------------------
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def lu_factor(A: Array) -> tuple[Array, IntArray]:
+    """LU with partial pivoting (Doolittle, in a copy): (LU, pivots)."""
+    n = A.shape[0]
+    lu = A.copy()
+    piv = np.arange(n)
+    for k in range(n):
+        p = k
+        big = abs(lu[k, k])
+        for i in range(k + 1, n):
+            if abs(lu[i, k]) > big:
+                big, p = abs(lu[i, k]), i
+        if p != k:
+            for j in range(n):
+                lu[k, j], lu[p, j] = lu[p, j], lu[k, j]
+            piv[k], piv[p] = piv[p], piv[k]
+        inv = 1.0 / lu[k, k]
+        for i in range(k + 1, n):
+            lu[i, k] *= inv
+            f = lu[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    lu[i, j] -= f * lu[k, j]
+    return lu, piv
+
+
+@_jit
+def lu_solve(lu: Array, piv: IntArray, b: Array) -> Array:
+    """x with A x = b from :func:`lu_factor`'s result."""
+    n = b.size
+    x = np.empty(n)
+    for i in range(n):
+        x[i] = b[piv[i]]
+    for i in range(n):
+        s = x[i]
+        for j in range(i):
+            s -= lu[i, j] * x[j]
+        x[i] = s
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for j in range(i + 1, n):
+            s -= lu[i, j] * x[j]
+        x[i] = s / lu[i, i]
+    return x
+
+
+@_jit
+def coefficients(d: KernelData, fb: Array) -> Array:
+    """[cm, cc, ck] flat, as :meth:`RopeCarModel.coefficients`."""
+    n_sec = d.n_sec
+    out = np.empty(n_sec * 12)
+    oc, ok = n_sec, n_sec * 5
+    for i in range(n_sec):
+        L, Ld, Ldd = fb[ROW_L, i], fb[ROW_LD, i], fb[ROW_LDD, i]
+        nm = d.nm_total[i]
+        alpha = fb[ROW_ZTD, i] - fb[ROW_W, i]
+        c0 = alpha / L
+        c1 = -Ld / L
+        c0dot = (fb[ROW_ZTDD, i] - fb[ROW_WD, i]) / L - alpha * Ld / L**2
+        c1dot = -Ldd / L + Ld**2 / L**2
+        d0 = c0dot + c0 * c1
+        d1 = c1dot + c1 * c1
+        mL = nm * L
+        # rope damping per unit ζ and mode number, referred to the section's own mode 1
+        # (liftsim_ros.physics.damping.damping_per_mode)
+        tt, tb = fb[ROW_TT, i], fb[ROW_TB, i]
+        t_mean = max(0.5 * (tt + tb), 0.0)
+        total = tt + tb
+        eps = min(abs(tt - tb) / (total if total > 0.0 else 1.0), 1.0)
+        f1 = np.interp(eps, d.f1_eps, d.f1_ratio)
+        base = np.pi * np.sqrt(t_mean * d.mpl[i]) * d.n_ropes[i] * f1
+        out[i] = mL
+        out[oc + 4 * i + 0] = 2 * mL * c0
+        out[oc + 4 * i + 1] = 2 * mL * c1
+        out[oc + 4 * i + 2] = d.zeta_lat[0, i] * base
+        out[oc + 4 * i + 3] = d.zeta_lat[1, i] * base
+        out[ok + 7 * i + 0] = mL * c0**2
+        out[ok + 7 * i + 1] = 2 * mL * c0 * c1
+        out[ok + 7 * i + 2] = mL * c1**2
+        out[ok + 7 * i + 3] = mL * d0
+        out[ok + 7 * i + 4] = mL * d1
+        out[ok + 7 * i + 5] = d.n_ropes[i] * fb[ROW_TT, i] / L
+        out[ok + 7 * i + 6] = d.n_ropes[i] * (fb[ROW_TB, i] - fb[ROW_TT, i]) / L
+    return out
+
+
+@_jit
+def boundary_motion(d: KernelData, xi: Array) -> Array:
+    """Prescribed end motion per slot, ``(n_slots, 3)``."""
+    ns = d.slot_pl.size
+    out = np.zeros((ns, 3))
+    for s in range(ns):
+        if d.slot_ground[s] == 0:
+            for k in range(3):
+                out[s, k] = xi[d.slot_pl[s], d.slot_sec[s], d.slot_end[s], k]
+    return out
+
+
+@_jit
+def axial_stiffness(d: KernelData, fb: Array) -> Array:
+    out = np.empty(d.n_sec)
+    for i in range(d.n_sec):
+        rope = d.nEA[i] / (d.ratio[i] * fb[ROW_L, i])
+        out[i] = rope / (1.0 + rope / d.k_series[i]) if d.has_series else rope
+    return out
+
+
+@_jit
+def _sym_eig(A: Array) -> tuple[Array, Array]:
+    """Eigenvalues and orthonormal eigenvectors of a small symmetric matrix (cyclic Jacobi to round-off)."""
+    n = A.shape[0]
+    B = A.copy()
+    V = np.eye(n)
+    for _sweep in range(60):
+        off = 0.0
+        diag = 0.0
+        for i in range(n):
+            diag += B[i, i] * B[i, i]
+            for j in range(i + 1, n):
+                off += B[i, j] * B[i, j]
+        if off <= 1e-32 * diag:
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                bpq = B[p, q]
+                if bpq == 0.0:
+                    continue
+                theta = (B[q, q] - B[p, p]) / (2.0 * bpq)
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + np.sqrt(theta * theta + 1.0))
+                c = 1.0 / np.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(n):
+                    bkp, bkq = B[k, p], B[k, q]
+                    B[k, p] = c * bkp - s * bkq
+                    B[k, q] = s * bkp + c * bkq
+                for k in range(n):
+                    bpk, bqk = B[p, k], B[q, k]
+                    B[p, k] = c * bpk - s * bqk
+                    B[q, k] = s * bpk + c * bqk
+                for k in range(n):
+                    vkp, vkq = V[k, p], V[k, q]
+                    V[k, p] = c * vkp - s * vkq
+                    V[k, q] = s * vkp + c * vkq
+    lam = np.empty(n)
+    for i in range(n):
+        lam[i] = B[i, i]
+    return lam, V
+
+
+@_jit
+def _cholesky_inverse(M: Array) -> Array:
+    """L⁻¹ of the Cholesky factor M = L Lᵀ (small symmetric positive definite M)."""
+    n = M.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        s = M[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        L[j, j] = np.sqrt(s)
+        for i in range(j + 1, n):
+            s = M[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    Li = np.zeros((n, n))
+    for j in range(n):
+        Li[j, j] = 1.0 / L[j, j]
+        for i in range(j + 1, n):
+            s = 0.0
+            for k in range(j, i):
+                s -= L[i, k] * Li[k, j]
+            Li[i, j] = s / L[i, i]
+    return Li
+
+
+@_jit
+def _vertical_damping(d: KernelData, kv: Array, mv: Array) -> Array:
+    """As :meth:`RopeCarModel.vertical_damping` (modal ratio ζ_long on the vertical modes)."""
+    nv = d.nv
+    if d.zeta_v == 0.0:
+        return np.zeros((nv, nv))
+    if d.general_vertical:
+        # eigh(kv, mv) reduced by the Cholesky factor of mv; C = (mv Φ) diag(2 ζ ω) (mv Φ)ᵀ
+        Li = _cholesky_inverse(mv)
+        lam, u = _sym_eig(Li @ kv @ np.ascontiguousarray(Li.T))
+        mp = mv @ (np.ascontiguousarray(Li.T) @ u)
+        pw = np.empty((nv, nv))
+        for k in range(nv):
+            w = 2.0 * d.zeta_v * np.sqrt(max(lam[k], 0.0))
+            for r in range(nv):
+                pw[r, k] = mp[r, k] * w
+        return pw @ np.ascontiguousarray(mp.T)
+    s = d.mv_sqrt
+    kt = np.empty((nv, nv))
+    for r in range(nv):
+        for c in range(nv):
+            kt[r, c] = kv[r, c] / (s[r] * s[c])
+    lam, phi = _sym_eig(kt)
+    pw = np.empty((nv, nv))
+    for k in range(nv):
+        w = 2.0 * d.zeta_v * np.sqrt(max(lam[k], 0.0))
+        for r in range(nv):
+            pw[r, k] = phi[r, k] * w
+    ct = pw @ np.ascontiguousarray(phi.T)
+    for r in range(nv):
+        for c in range(nv):
+            ct[r, c] *= s[r] * s[c]
+    return ct
+
+
+@_jit
+def assemble(
+    d: KernelData, fb: Array, xi: Array, car_acc: float, cv: Array, cv_len: Array, cv_state: IntArray
+) -> tuple[Array, Array, Array, Array, Array]:
+    """M, C, K, F and the boundary displacements (n_slots,), as :meth:`RopeCarModel.matrices`."""
+    n = d.n
+    coef = coefficients(d, fb)
+    bnd = boundary_motion(d, xi)
+    M = d.M0.copy()
+    C = d.C0.copy()
+    K = d.K0.copy()
+    F = np.zeros(n)
+    for k in range(d.nz_val.size):
+        r, c, t = d.nz_row[k], d.nz_col[k], d.nz_target[k]
+        val = coef[d.nz_coef[k]] * d.nz_val[k]
+        if c < n:
+            if t == 0:
+                M[r, c] += val
+            elif t == 1:
+                C[r, c] += val
+            else:
+                K[r, c] += val
+        else:
+            F[r] -= val * bnd[c - n, 2 - t]
+    for j in range(d.j_dof.size):
+        if d.j_to_building[j]:
+            pl, i, e = d.j_pl[j], d.j_sec[j], d.j_end[j]
+            F[d.j_dof[j]] += d.j_k[j] * xi[pl, i, e, 0] + d.j_c[j] * xi[pl, i, e, 1]
+    nv, vb = d.nv, d.vb
+    if nv:
+        k_ax = axial_stiffness(d, fb)
+        kv = np.zeros((nv, nv))
+        for i in range(d.n_sec):
+            kv += k_ax[i] * d.KV[i]
+        for r in range(nv):
+            for c in range(nv):
+                K[vb + r, vb + c] += kv[r, c]
+        if d.lump:
+            lm = np.zeros((nv, nv))
+            for i in range(d.n_sec):
+                lm += (d.nm_total[i] * d.ratio[i] * fb[ROW_L, i]) * d.MV[i]
+            for r in range(nv):
+                for c in range(nv):
+                    M[vb + r, vb + c] += lm[r, c]
+        if d.has_rigid:
+            rr = d.rigid
+            mr = np.zeros(nv)
+            for r in range(nv):
+                for c in range(nv):
+                    mr[r] += M[vb + r, vb + c] * rr[c]
+            for r in range(nv):
+                F[vb + r] -= mr[r] * car_acc
+            dd = d.ff_dof
+            if dd >= 0:
+                F[vb + dd] += (rr @ mr) / rr[dd] * car_acc
+        if d.has_sd:
+            cs = np.zeros((nv, nv))
+            for i in range(d.n_sec):
+                cs += (2.0 * d.sd[0, i] * np.sqrt(k_ax[i] * d.sd[1, i])) * d.KV[i]
+            for r in range(nv):
+                for c in range(nv):
+                    C[vb + r, vb + c] += cs[r, c]
+        else:
+            refresh = cv_state[0] == 0
+            if not refresh:
+                for i in range(d.n_sec):
+                    if abs(fb[ROW_L, i] / cv_len[i] - 1.0) > d.cv_threshold:
+                        refresh = True
+                        break
+            if refresh:
+                if d.general_vertical:
+                    cvn = _vertical_damping(d, kv + d.kv_extra, M[vb:, vb:].copy())
+                else:
+                    cvn = _vertical_damping(d, kv, M[vb:, vb:].copy())
+                cv[:, :] = cvn
+                cv_len[:] = fb[ROW_L]
+                cv_state[0] = 1
+                cv_state[1] += 1
+            for r in range(nv):
+                for c in range(nv):
+                    C[vb + r, vb + c] += cv[r, c]
+    return M, C, K, F, bnd[:, 0].copy()
+
+
+@_jit
+def _clipped(d: KernelData, fb: Array, e: Array) -> tuple[Array, NDArray[np.bool_]]:
+    n_sec = d.n_sec
+    slack = np.zeros(n_sec, dtype=np.bool_)
+    if not d.slack_clip:
+        return e.copy(), slack
+    floor = np.empty(n_sec)
+    for i in range(n_sec):
+        floor[i] = -min(fb[ROW_TT, i], fb[ROW_TB, i]) / d.ea_one[i]
+    if d.grouped:
+        ng = d.G.shape[0]
+        gmax = np.full(ng, -np.inf)
+        for g in range(ng):
+            for i in range(n_sec):
+                if d.G[g, i] > 0.0 and floor[i] > gmax[g]:
+                    gmax[g] = floor[i]
+        floor = d.G.T @ gmax
+    ec = e.copy()
+    for i in range(n_sec):
+        if e[i] < floor[i]:
+            slack[i] = True
+            ec[i] = floor[i]
+    return ec, slack
+
+
+@_jit
+def strain_parts(d: KernelData, fb: Array, q: Array, bnd0: Array) -> tuple[Array, Array, Array]:
+    """(e, slope, A0 a) as ``RopeCarModel._strain_parts`` (A0 a of shape (2, n_sec, N + 2))."""
+    n, n_sec = d.n, d.n_sec
+    nb = d.ext.shape[2]
+    a0a = np.zeros((2, n_sec, nb))
+    quad = np.zeros(n_sec)
+    a = np.empty(nb)
+    for pl in range(2):
+        for i in range(n_sec):
+            for j in range(nb):
+                idx = d.ext[pl, i, j]
+                a[j] = q[idx] if idx < n else bnd0[idx - n]
+            for k in range(nb):
+                s = 0.0
+                for j in range(nb):
+                    s += a[j] * d.A0[j, k]
+                a0a[pl, i, k] = s
+            s = 0.0
+            for k in range(nb):
+                s += a[k] * a0a[pl, i, k]
+            quad[i] += s
+    k_ax = axial_stiffness(d, fb)
+    flex = np.empty(n_sec)
+    stretch = np.empty(n_sec)
+    elong = np.zeros(n_sec)
+    for i in range(n_sec):
+        flex[i] = k_ax[i] / d.nEA[i]
+        stretch[i] = quad[i] / (2.0 * fb[ROW_L, i])
+        if d.nv:
+            s = 0.0
+            for v in range(d.nv):
+                s += q[d.vb + v] * d.inc[v, i]
+            elong[i] = -s
+    if d.grouped:
+        f_lead = flex[d.lead]
+        s_g = d.G @ stretch
+        u_g = d.G @ elong
+        slope = d.G.T @ (f_lead * s_g)
+        e = d.G.T @ (f_lead * (s_g + u_g))
+        return e, slope, a0a
+    slope = stretch * flex
+    e = slope + elong * flex
+    return e, slope, a0a
+
+
+@_jit
+def nonlinear_force(d: KernelData, fb: Array, q: Array, bnd0: Array) -> Array:
+    n = d.n
+    out = np.zeros(n)
+    if not d.nonlinear:
+        return out
+    e, slope, a0a = strain_parts(d, fb, q, bnd0)
+    e_c, _ = _clipped(d, fb, e)
+    nb = d.ext.shape[2]
+    for pl in range(2):
+        for i in range(d.n_sec):
+            f = -(d.nEA[i] * e_c[i] / fb[ROW_L, i])
+            for k in range(nb):
+                idx = d.ext[pl, i, k]
+                if idx < n:
+                    out[idx] += f * a0a[pl, i, k]
+    if d.nv:
+        for v in range(d.nv):
+            s = 0.0
+            for i in range(d.n_sec):
+                s += d.inc[v, i] * (d.nEA[i] * (slope[i] + e_c[i] - e[i]))
+            out[d.vb + v] += s
+    return out
+
+
+@_jit
+def nonlinear_jacobian(d: KernelData, fb: Array, q: Array, bnd0: Array) -> Array:
+    n, n_sec = d.n, d.n_sec
+    J = np.zeros((n, n))
+    if not d.nonlinear:
+        return J
+    e, _, a0a = strain_parts(d, fb, q, bnd0)
+    e_c, slack = _clipped(d, fb, e)
+    k_ax = axial_stiffness(d, fb)
+    nb = d.ext.shape[2]
+    grad = np.zeros((n_sec, d.ne))
+    for pl in range(2):
+        for i in range(n_sec):
+            for k in range(nb):
+                grad[i, d.ext[pl, i, k]] = a0a[pl, i, k] / fb[ROW_L, i]
+    for v in range(d.nv):
+        for i in range(n_sec):
+            grad[i, d.vb + v] = -d.inc[v, i]
+    gd = grad[:, :n].copy()
+    w = np.empty(n_sec)
+    for i in range(n_sec):
+        w[i] = 0.0 if slack[i] else k_ax[i]
+    if d.grouped:
+        gd = d.G @ gd
+        w = w[d.lead]
+    gw = gd.T.copy()
+    for r in range(n):
+        for g in range(gw.shape[1]):
+            gw[r, g] *= w[g]
+    J = -(gw @ gd)
+    if d.nv:
+        vb = d.vb
+        kvs = np.zeros((d.nv, d.nv))
+        for i in range(n_sec):
+            if slack[i]:
+                kvs += k_ax[i] * d.KV[i]
+        for r in range(d.nv):
+            for c in range(d.nv):
+                J[vb + r, vb + c] = kvs[r, c]
+    cf = np.empty(n_sec)
+    for i in range(n_sec):
+        cf[i] = d.nEA[i] * e_c[i] / fb[ROW_L, i]
+    for k in range(d.ga0_val.size):
+        J[d.ga0_row[k], d.ga0_col[k]] -= cf[d.ga0_sec[k]] * d.ga0_val[k]
+    return J
+
+
+@_jit
+def residual_force(
+    d: KernelData, fb: Array, M: Array, C: Array, K: Array, F: Array, bnd0: Array, q: Array, v: Array
+) -> Array:
+    """R(t, q, v) = F − C v − K q + f_nl(q)."""
+    r = F - C @ v - K @ q
+    if d.nonlinear:
+        r += nonlinear_force(d, fb, q, bnd0)
+    return r
+
+
+@_jit
+def rhs(
+    d: KernelData, fb: Array, xi: Array, car_acc: float, x: Array, cv: Array, cv_len: Array, cv_state: IntArray
+) -> Array:
+    """ẋ = f(t, x) for x = [q, q̇], as :meth:`RopeCarModel.rhs`."""
+    n = d.n
+    M, C, K, F, bnd0 = assemble(d, fb, xi, car_acc, cv, cv_len, cv_state)
+    q, v = x[:n].copy(), x[n:].copy()
+    f = F - C @ v - K @ q
+    f += nonlinear_force(d, fb, q, bnd0)
+    out = np.empty(2 * n)
+    out[:n] = v
+    lu, piv = lu_factor(M)
+    out[n:] = lu_solve(lu, piv, f)
+    return out
+
+
+@_jit
+def tension_totals(d: KernelData, fb: Array, q: Array, bnd0: Array) -> Array:
+    """Total tension per rope of each section (quasi-static minimum + EA e, before clipping), N."""
+    out = np.empty(d.n_sec)
+    for i in range(d.n_sec):
+        out[i] = min(fb[ROW_TT, i], fb[ROW_TB, i])
+    if d.nonlinear:
+        e, _, _ = strain_parts(d, fb, q, bnd0)
+        for i in range(d.n_sec):
+            out[i] += d.ea_one[i] * e[i]
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Python-side handle
+# ---------------------------------------------------------------------------------------------
+class CompiledModel:
+    """A model's compiled twin: the same ``matrices`` / ``nonlinear_force`` / ``nonlinear_jacobian`` /
+    ``rhs`` on raw arrays, with its own vertical-damping cache (refreshed like the reference's)."""
+
+    def __init__(self, model: RopeCarModel):
+        self.model = model
+        self.data = kernel_data(model)
+        nv, n_sec = model.n_vert, model.params.n_sections
+        self.cv = np.zeros((nv, nv))
+        self.cv_len = np.ones(n_sec)
+        self.cv_state = np.zeros(2, dtype=np.int64)
+        self.n_rhs = 0
+
+    def reset_damping_cache(self) -> None:
+        self.cv_state[0] = 0
+
+    def frame(self, fr: InputFrame) -> tuple[Array, Array, float]:
+        return frame_block(fr)
+
+    def matrices(self, fr: InputFrame) -> tuple[Array, Array, Array, Array, Array]:
+        """(M, C, K, F, boundary displacements) at one frame."""
+        fb, xi, ca = frame_block(fr)
+        return assemble(self.data, fb, xi, ca, self.cv, self.cv_len, self.cv_state)
+
+    def nonlinear_force(self, fr: InputFrame, q: Array, bnd0: Array) -> Array:
+        return nonlinear_force(self.data, frame_block(fr)[0], q, bnd0)
+
+    def nonlinear_jacobian(self, fr: InputFrame, q: Array, bnd0: Array) -> Array:
+        return nonlinear_jacobian(self.data, frame_block(fr)[0], q, bnd0)
+
+    def rhs(self, t: float, x: Array, inputs: object) -> Array:
+        fb, xi, ca = frame_block(inputs.frame(t))  # type: ignore[attr-defined]
+        self.n_rhs += 1
+        out = rhs(self.data, fb, xi, ca, np.ascontiguousarray(x, dtype=np.float64), self.cv, self.cv_len, self.cv_state)
+        return out

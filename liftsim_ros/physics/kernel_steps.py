@@ -1,0 +1,491 @@
+"""The steppers' compiled steps (numba): one modal exponential-collocation step, one implicit-midpoint step.
+
+Each mirrors its numpy reference line for line (``ModalStepper._step_numpy``,
+``MidpointStepper._step_numpy``) on the compiled assembly of :mod:`.kernel`,
+and returns an outcome code (``CODE_*``) with the new state; the Python
+stepper turns the code into its typed :class:`~liftsim_ros.physics.stepper.StepOutcome`
+or error. Eigen-decompositions may be warm-started from the previous step's
+modes (:func:`jacobi_update`), with the full decomposition as the fallback.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from liftsim_ros.physics.kernel import (
+    ROW_TB,
+    ROW_TT,
+    KernelData,
+    _cholesky_inverse,
+    assemble,
+    axial_stiffness,
+    lu_factor,
+    lu_solve,
+    nonlinear_force,
+    nonlinear_jacobian,
+    residual_force,
+    strain_parts,
+    tension_totals,
+)
+
+Array = NDArray[np.float64]
+
+CODE_ACCEPTED, CODE_TOO_INACCURATE, CODE_NOT_CONVERGED, CODE_NON_FINITE, CODE_NOT_POSITIVE = range(5)
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+# ---- eigen-decomposition, warm-started -----------------------------------------------------
+@_jit
+def jacobi_update(A: Array, U0: Array, tol: float, max_sweeps: int) -> tuple[Array, Array, int]:
+    """Eigen-decomposition of symmetric A warm-started from an orthonormal U0 of a nearby matrix.
+
+    B = U0ᵀ A U0 is nearly diagonal; cyclic Jacobi rotations diagonalise it
+    (quadratic convergence once the off-diagonal part is small). Returns
+    (eigenvalues ascending, eigenvectors, sweeps) or sweeps = −1 if
+    ``max_sweeps`` were not enough for off(B) ≤ tol · ‖B‖ (caller falls back).
+    """
+    n = A.shape[0]
+    B = U0.T @ (A @ U0)
+    V = U0.copy()
+    scale = 0.0
+    for i in range(n):
+        scale += B[i, i] * B[i, i]
+    scale = np.sqrt(scale)
+    sweeps = -1
+    for sweep in range(max_sweeps + 1):
+        off = 0.0
+        for i in range(n):
+            for j in range(i + 1, n):
+                off += B[i, j] * B[i, j]
+        if np.sqrt(2.0 * off) <= tol * scale:
+            sweeps = sweep
+            break
+        if sweep == max_sweeps:
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                bpq = B[p, q]
+                if abs(bpq) <= 1e-300:
+                    continue
+                theta = (B[q, q] - B[p, p]) / (2.0 * bpq)
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + np.sqrt(theta * theta + 1.0))
+                c = 1.0 / np.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(n):
+                    bkp, bkq = B[k, p], B[k, q]
+                    B[k, p] = c * bkp - s * bkq
+                    B[k, q] = s * bkp + c * bkq
+                for k in range(n):
+                    bpk, bqk = B[p, k], B[q, k]
+                    B[p, k] = c * bpk - s * bqk
+                    B[q, k] = s * bpk + c * bqk
+                for k in range(n):
+                    vkp, vkq = V[k, p], V[k, q]
+                    V[k, p] = c * vkp - s * vkq
+                    V[k, q] = s * vkp + c * vkq
+    lam = np.empty(n)
+    for i in range(n):
+        lam[i] = B[i, i]
+    order = np.argsort(lam)
+    return lam[order], np.ascontiguousarray(V[:, order]), sweeps
+
+
+@_jit
+def generalized_eigh(
+    K: Array, M: Array, U0: Array, warm: bool, jac_tol: float, jac_sweeps: int
+) -> tuple[Array, Array, Array, int]:
+    """K Φ = M Φ Λ, Φᵀ M Φ = I; also the orthonormal vectors of the reduced problem (next warm start) and
+    how it was solved (sweeps ≥ 0: Jacobi update, −1: full decomposition)."""
+    n = K.shape[0]
+    diagonal = True
+    for i in range(n):
+        for j in range(n):
+            if i != j and M[i, j] != 0.0:
+                diagonal = False
+                break
+        if not diagonal:
+            break
+    s = np.ones(n)
+    Li = np.eye(n)
+    if diagonal:
+        for i in range(n):
+            s[i] = 1.0 / np.sqrt(M[i, i])
+        A = np.empty((n, n))
+        for i in range(n):
+            for j in range(n):
+                A[i, j] = K[i, j] * s[i] * s[j]
+    else:
+        Li = _cholesky_inverse(M)
+        A = Li @ K @ np.ascontiguousarray(Li.T)
+    A = 0.5 * (A + A.T)
+    how = -1
+    if warm:
+        lam, u, how = jacobi_update(A, U0, jac_tol, jac_sweeps)
+    if how < 0:
+        lam, u = np.linalg.eigh(A)
+        u = np.ascontiguousarray(u)
+    if diagonal:
+        phi = np.empty((n, n))
+        for i in range(n):
+            for j in range(n):
+                phi[i, j] = u[i, j] * s[i]
+    else:
+        phi = np.ascontiguousarray(Li.T) @ u
+    return lam, phi, u, how
+
+
+@_jit
+def propagators(om2: Array, dmp: Array, tau: Array) -> tuple[Array, Array]:
+    """e^{−dτ} cos(ω_d τ) and e^{−dτ} sin(ω_d τ)/ω_d for every mode and τ (under-, over-, critically damped)."""
+    nt, n = tau.size, om2.size
+    ec = np.empty((nt, n))
+    es = np.empty((nt, n))
+    for k in range(n):
+        disc = om2[k] - dmp[k] * dmp[k]
+        scale = 1e-8 * om2[k]
+        for m in range(nt):
+            t = tau[m]
+            if disc > scale:
+                w = np.sqrt(disc)
+                ex = np.exp(-dmp[k] * t)
+                ec[m, k] = ex * np.cos(w * t)
+                es[m, k] = ex * np.sin(w * t) / w
+            elif disc < -scale:
+                w = np.sqrt(-disc)
+                slow, fast = np.exp((w - dmp[k]) * t), np.exp(-(w + dmp[k]) * t)
+                ec[m, k] = 0.5 * (slow + fast)
+                es[m, k] = 0.5 * (slow - fast) / w
+            else:
+                ex = np.exp(-dmp[k] * t)
+                ec[m, k] = ex
+                es[m, k] = t * ex
+    return ec, es
+
+
+# ---- the energy balance (liftsim_ros.physics.energy_balance, compiled) ---------------------------
+@_jit
+def stretching_energy(d: KernelData, fb: Array, q: Array, bnd0: Array) -> float:
+    """U beyond the linear vertical springs, J (``energy_balance.stretching_energy_j``)."""
+    if not d.nonlinear:
+        return 0.0
+    e, slope, _ = strain_parts(d, fb, q, bnd0)
+    k = axial_stiffness(d, fb)
+    per = np.empty(d.n_sec)
+    for i in range(d.n_sec):
+        eu = e[i] - slope[i]
+        per[i] = 0.5 * ((d.nEA[i] * e[i]) ** 2 - (d.nEA[i] * eu) ** 2) / k[i]
+    total = 0.0
+    if d.grouped:
+        for g in range(d.lead.size):
+            total += per[d.lead[g]]
+    else:
+        for i in range(d.n_sec):
+            total += per[i]
+    return total
+
+
+@_jit
+def _energy(d: KernelData, fb: Array, M: Array, K: Array, b: Array, q: Array, v: Array) -> float:
+    return float(0.5 * (v @ (M @ v)) + 0.5 * (q @ (K @ q))) + stretching_energy(d, fb, q, b)
+
+
+@_jit
+def _any_slack(d: KernelData, fb: Array, q: Array, b: Array) -> bool:
+    e, _, _ = strain_parts(d, fb, q, b)
+    for i in range(d.n_sec):
+        if e[i] < -min(fb[ROW_TT, i], fb[ROW_TB, i]) / d.ea_one[i]:
+            return True
+    return False
+
+
+@_jit
+def step_balance(
+    d: KernelData, fbs: Array, Ms: Array, Cs: Array, Ks: Array, Fs: Array, bs: Array, qs: Array, vs: Array, h: float
+) -> tuple[bool, float, float, float]:
+    """(slack, residual ΔE − ∫P dt, max |E|, ∫|P| dt) over a step's three nodes (``energy_balance.step_balance``)."""
+    if d.nonlinear and d.slack_clip:
+        for i in range(3):
+            if _any_slack(d, fbs[i], qs[i], bs[i]):
+                return True, 0.0, 0.0, 0.0
+    e = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            e[i, j] = _energy(d, fbs[j], Ms[j], Ks[j], bs[j], qs[i], vs[i])
+    d_dt = np.array([[-3.0, 4.0, -1.0], [-1.0, 0.0, 1.0], [1.0, -4.0, 3.0]]) / h
+    p = np.empty(3)
+    for i in range(3):
+        k_a = 0.5 * (Ks[i] - Ks[i].T)
+        p[i] = vs[i] @ (Fs[i] - Cs[i] @ vs[i] - k_a @ qs[i]) + d_dt[i] @ e[i]
+    work = h / 6.0 * (p[0] + 4.0 * p[1] + p[2])
+    return (
+        False,
+        e[2, 2] - e[0, 0] - work,
+        max(abs(e[0, 0]), abs(e[2, 2])),
+        h / 6.0 * (abs(p[0]) + 4.0 * abs(p[1]) + abs(p[2])),
+    )
+
+
+# ---- the modal step --------------------------------------------------------------------------
+@_jit
+def modal_step(
+    d: KernelData,
+    fbs: Array,
+    xis: Array,
+    cars: Array,
+    cv: Array,
+    cv_len: Array,
+    cv_state: NDArray[np.int64],
+    q0: Array,
+    v0: Array,
+    a0: Array,
+    h: float,
+    tol: float,
+    max_iter: int,
+    atol: float,
+    rtol: float,
+    U0: Array,
+    warm: bool,
+    jac_tol: float,
+    jac_sweeps: int,
+    energy_mode: int,
+    energy_rtol_per_s: float,
+    energy_atol_j: float,
+    start: tuple[Array, Array, Array, Array, Array],
+    have_start: bool,
+) -> tuple[
+    int, float, Array, Array, Array, int, float, Array, Array, int, Array, tuple[Array, Array, Array, Array, Array]
+]:
+    """One step of ``ModalStepper`` from (q0, v0, a0) over h, frames at t0, t0 + h/2, t0 + h.
+
+    ``energy_mode`` 0 off, 1 reject (the balance ratio counts as error), 2 flag: the energy-balance
+    sentinel of ``energy_balance.BalanceMonitor``.
+
+    Returns (code, error ratio, q1, v1, a1, iterations, lowest ω², tension totals at t1,
+    reduced eigenvectors, eigen method (Jacobi sweeps or −1), balance [computed (1) / slack (0) / off (−1),
+    residual J, energy J, work J], the assembly (M, C, K, F, boundary) at t1). ``start``: the assembly at
+    t0 when ``have_start`` (the previous step's end, as the reference reuses it), else it is assembled.
+    """
+    n = d.n
+    if have_start:
+        M0, C0, K0, F0, b0 = start
+    else:
+        M0, C0, K0, F0, b0 = assemble(d, fbs[0], xis[0], cars[0], cv, cv_len, cv_state)
+    Mm, Cm, Km, Fm, bm = assemble(d, fbs[1], xis[1], cars[1], cv, cv_len, cv_state)
+    M1, C1, K1, F1, b1 = assemble(d, fbs[2], xis[2], cars[2], cv, cv_len, cv_state)
+    qm = q0 + 0.5 * h * v0 + 0.125 * h * h * a0
+    q1 = q0 + h * v0 + 0.5 * h * h * a0
+    vm, v1 = v0 + 0.5 * h * a0, v0 + h * a0
+    am, a1 = a0.copy(), a0.copy()
+    Kbar = Km.copy()
+    if d.nonlinear:
+        Kbar -= nonlinear_jacobian(d, fbs[1], qm, bm)
+    Kbar = 0.5 * (Kbar + Kbar.T)
+    lam, phi, u, how = generalized_eigh(Kbar, Mm, U0, warm, jac_tol, jac_sweeps)
+    empty = np.array([-1.0, 0.0, 0.0, 0.0])
+    tens = np.zeros(d.n_sec)
+    if lam[0] <= 0.0:
+        return CODE_NOT_POSITIVE, 0.0, q0, v0, a0, 0, lam[0], tens, u, how, empty, (M1, C1, K1, F1, b1)
+    om2 = lam
+    cphi = Cm @ phi
+    dmp = np.empty(n)
+    for k in range(n):
+        s = 0.0
+        for r in range(n):
+            s += phi[r, k] * cphi[r, k]
+        dmp[k] = max(0.5 * s, 0.0)
+    phit_m = phi.T @ Mm
+    phit = np.ascontiguousarray(phi.T)
+    tau = np.array([0.5 * h, h])
+    ec, es = propagators(om2, dmp, tau)
+    eta0, deta0 = phit_m @ q0, phit_m @ v0
+    twod = 2.0 * dmp
+    dM0, dMm, dM1 = Mm - M0, Mm - Mm, Mm - M1
+
+    r0 = residual_force(d, fbs[0], M0, C0, K0, F0, b0, q0, v0) + dM0 @ a0
+    g0 = phit @ r0 + twod * (phit_m @ v0) + om2 * (phit_m @ q0)
+    eta1 = eta0.copy()
+    last_change = np.inf
+    iters = 0
+    converged = False
+    eta = np.empty((2, n))
+    deta = np.empty((2, n))
+    ddeta = np.empty((2, n))
+    for it in range(max_iter):
+        iters += 1
+        rm = residual_force(d, fbs[1], Mm, Cm, Km, Fm, bm, qm, vm) + dMm @ am
+        gm = phit @ rm + twod * (phit_m @ vm) + om2 * (phit_m @ qm)
+        r1 = residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1) + dM1 @ a1
+        g1 = phit @ r1 + twod * (phit_m @ v1) + om2 * (phit_m @ q1)
+        c1 = (-3.0 * g0 + 4.0 * gm - g1) / h
+        c2 = 4.0 * (g0 - 2.0 * gm + g1) / (h * h)
+        p2 = 0.5 * c2 / om2
+        p1 = (c1 - 4.0 * dmp * p2) / om2
+        p0 = (g0 - twod * p1 - 2.0 * p2) / om2
+        y0, dy0 = eta0 - p0, deta0 - p1
+        for m in range(2):
+            t = tau[m]
+            for k in range(n):
+                y = ec[m, k] * y0[k] + es[m, k] * (dy0[k] + dmp[k] * y0[k])
+                dy = ec[m, k] * dy0[k] - es[m, k] * (om2[k] * y0[k] + dmp[k] * dy0[k])
+                eta[m, k] = y + p0[k] + p1[k] * t + p2[k] * t * t
+                deta[m, k] = dy + p1[k] + 2.0 * p2[k] * t
+                ddeta[m, k] = g0[k] + c1[k] * t + 0.5 * c2[k] * t * t - twod[k] * deta[m, k] - om2[k] * eta[m, k]
+        qq, vv, aa = eta @ phit, deta @ phit, ddeta @ phit
+        qm, vm, am = qq[0].copy(), vv[0].copy(), aa[0].copy()
+        q1, v1, a1 = qq[1].copy(), vv[1].copy(), aa[1].copy()
+        change = np.inf
+        if it:
+            change = np.max(np.abs(eta[1] - eta1))
+        eta1 = eta[1].copy()
+        if change <= tol * (1.0 + np.max(np.abs(eta1))):
+            converged = True
+            break
+        if it >= 2 and not change < 2.0 * last_change:
+            return CODE_NOT_CONVERGED, 0.0, q0, v0, a0, iters, lam[0], tens, u, how, empty, (M1, C1, K1, F1, b1)
+        last_change = change
+    if not converged:
+        return CODE_NOT_CONVERGED, 0.0, q0, v0, a0, iters, lam[0], tens, u, how, empty, (M1, C1, K1, F1, b1)
+    if not (np.all(np.isfinite(q1)) and np.all(np.isfinite(v1))):
+        return CODE_NON_FINITE, 0.0, q0, v0, a0, iters, lam[0], tens, u, how, empty, (M1, C1, K1, F1, b1)
+    # local error estimate: the same step with g linear in time (second order)
+    c1l = (g1 - g0) / h
+    p1l = c1l / om2
+    p0l = (g0 - twod * p1l) / om2
+    y0l, dy0l = eta0 - p0l, deta0 - p1l
+    eta1l = ec[1] * y0l + es[1] * (dy0l + dmp * y0l) + p0l + p1l * h
+    err_q = phi @ (eta1 - eta1l)
+    err = 0.0
+    for k in range(n):
+        e = abs(err_q[k]) / (atol + rtol * abs(q1[k]))
+        if e > err:
+            err = e
+    bal = empty.copy()
+    if energy_mode != 0:
+        nodes = (M0, Mm, M1)
+        Ms = np.empty((3, n, n))
+        Cs = np.empty((3, n, n))
+        Ks = np.empty((3, n, n))
+        Fs = np.empty((3, n))
+        bs = np.empty((3, b0.size))
+        for i in range(3):
+            Ms[i] = nodes[i]
+        Cs[0], Cs[1], Cs[2] = C0, Cm, C1
+        Ks[0], Ks[1], Ks[2] = K0, Km, K1
+        Fs[0], Fs[1], Fs[2] = F0, Fm, F1
+        bs[0], bs[1], bs[2] = b0, bm, b1
+        qs = np.empty((3, n))
+        vs = np.empty((3, n))
+        qs[0], qs[1], qs[2] = q0, qm, q1
+        vs[0], vs[1], vs[2] = v0, vm, v1
+        slack, res, en, work = step_balance(d, fbs, Ms, Cs, Ks, Fs, bs, qs, vs, h)
+        if slack:
+            bal[0] = 0.0
+        else:
+            bal[0], bal[1], bal[2], bal[3] = 1.0, res, en, work
+            if energy_mode == 1:
+                allowed = energy_rtol_per_s * h * max(en, work, energy_atol_j)
+                err = max(err, abs(res) / allowed)
+    if err > 1.0:
+        return CODE_TOO_INACCURATE, err, q0, v0, a0, iters, lam[0], tens, u, how, bal, (M1, C1, K1, F1, b1)
+    r_end = residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1)
+    lu, piv = lu_factor(M1)
+    a1 = lu_solve(lu, piv, r_end)
+    tens = tension_totals(d, fbs[2], q1, b1)
+    return CODE_ACCEPTED, err, q1, v1, a1, iters, lam[0], tens, u, how, bal, (M1, C1, K1, F1, b1)
+
+
+@_jit
+def acceleration(
+    d: KernelData, fb: Array, xi: Array, car: float, cv: Array, cv_len: Array, cv_state: NDArray[np.int64],
+    q: Array, v: Array,
+) -> Array:
+    """M⁻¹ R(t, q, v) at one frame."""
+    M, C, K, F, b = assemble(d, fb, xi, car, cv, cv_len, cv_state)
+    r = residual_force(d, fb, M, C, K, F, b, q, v)
+    lu, piv = lu_factor(M)
+    return lu_solve(lu, piv, r)
+
+
+# ---- the implicit-midpoint step ----------------------------------------------------------------
+@_jit
+def midpoint_step(
+    d: KernelData,
+    fb: Array,
+    xi: Array,
+    car: float,
+    cv: Array,
+    cv_len: Array,
+    cv_state: NDArray[np.int64],
+    q: Array,
+    v: Array,
+    last_acc: Array,
+    h: float,
+    tol: float,
+    max_iter: int,
+) -> tuple[int, Array, Array, int, Array]:
+    """One implicit-midpoint step (modified Newton on v_m, matrix factorised once, J_nl at the predictor).
+
+    Returns (code, q_new, v_new, iterations, tension totals at the midpoint frame).
+    """
+    M, C, K, F, b = assemble(d, fb, xi, car, cv, cv_len, cv_state)
+    A = (2.0 / h) * M + C + (0.5 * h) * K
+    base = (2.0 / h) * (M @ v) + F - K @ q
+    iters = 0
+    tens = np.zeros(d.n_sec)
+    if not d.nonlinear:
+        lu, piv = lu_factor(A)
+        vm = lu_solve(lu, piv, base)
+        iters = 1
+    else:
+        vm = v + 0.5 * h * last_acc
+        qm = q + (0.5 * h) * vm
+        J = nonlinear_jacobian(d, fb, qm, b)
+        lu, piv = lu_factor(A - (0.5 * h) * J)
+        ok = False
+        for _ in range(max_iter):
+            iters += 1
+            qm = q + (0.5 * h) * vm
+            resid = A @ vm - base - nonlinear_force(d, fb, qm, b)
+            dv = lu_solve(lu, piv, resid)
+            vm = vm - dv
+            if np.max(np.abs(dv)) <= tol * (1.0 + np.max(np.abs(vm))):
+                ok = True
+                break
+        if not ok:
+            return CODE_NOT_CONVERGED, q, v, iters, tens
+    q_new = q + h * vm
+    v_new = 2.0 * vm - v
+    if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new))):
+        return CODE_NON_FINITE, q, v, iters, tens
+    tens = tension_totals(d, fb, q_new, b)
+    return CODE_ACCEPTED, q_new, v_new, iters, tens
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's on-disk cache) every compiled function; the seconds it took.
+
+    Runs both steppers and the right-hand side on a small lift model (nonlinear, thesis vertical
+    masses). Every model gives the compiled functions the same argument types, so this one compilation
+    serves them all; call it before a real-time loop starts so no step pays for compilation.
+    """
+    import time
+
+    w = time.perf_counter()
+    from liftsim_ros.physics.builders import build_lift
+    from liftsim_ros.physics.config import default_case_path, load_lift_case
+    from liftsim_ros.physics.kernel import CompiledModel
+    from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
+    from liftsim_ros.physics.modal_stepper import ModalStepper
+    from liftsim_ros.physics.stepper import MidpointStepper
+    from liftsim_ros.physics.sway import CubicModeShape, HarmonicSway
+
+    case = load_lift_case(default_case_path()).with_options(n_modes=1)
+    trip = SCurveTrip.plan(0.0, 10.0, DriveLimits(1.0, 1.0, 1.0))
+    model, inputs = build_lift(case, trip, HarmonicSway(0.1, 0.3, 0.0, 0.25), CubicModeShape(), moving=True)
+    ModalStepper(model, inputs, kernel="numba").advance_to(0.3)
+    MidpointStepper(model, inputs, kernel="numba").advance_to(0.06)
+    CompiledModel(model).rhs(0.0, np.zeros(2 * model.n_dof), inputs)
+    return time.perf_counter() - w

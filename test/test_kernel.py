@@ -1,0 +1,156 @@
+"""The compiled kernel (physics/kernel.py, kernel_steps.py) against the numpy reference (physics/model.py).
+
+Right-hand side, assembly, stretching forces and Jacobian equal to relative 1e-12 on random
+states for every model variant: 1:1 and 2:1 (every fall a section), vertical model off / thesis /
+seed 001, linear and nonlinear, small states and large ones that slacken ropes (the clip branch).
+The warm-started Jacobi eigen update against the full decomposition; both steppers' compiled
+steps against their numpy reference on a trip.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from liftsim_ros.physics import kernel_steps as ks
+from liftsim_ros.physics.builders import build_lift
+from liftsim_ros.physics.config import load_lift_case
+from liftsim_ros.physics.kernel import CompiledModel
+from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
+from liftsim_ros.physics.modal_stepper import ModalStepper, _generalized_eigh
+from liftsim_ros.physics.stepper import MidpointStepper
+from liftsim_ros.physics.sway import CubicModeShape, HarmonicSway
+
+ROOT = Path(__file__).resolve().parent.parent
+RTOL = 1e-12
+
+VARIANTS = {
+    "1to1_vertical_off": ("highrise.yaml", {"vertical": False}),
+    "1to1_thesis": ("highrise.yaml", {}),
+    "1to1_seed001": ("highrise.yaml", {"vertical_model": "seed001", "vertical_config": "vertical_1to1.yaml"}),
+    "2to1_seed001_all_falls": ("midrise_2to1.yaml", {"lateral_falls": "all"}),
+    "2to1_seed001_speed_loop": ("midrise_2to1.yaml", {"vertical_drive": "speed_controller"}),
+}
+
+
+def _build(name: str, nonlinear: bool, n_modes: int = 3):
+    cfg, opts = VARIANTS[name]
+    opts = dict(opts)
+    if "vertical_config" in opts:
+        opts["vertical_config"] = str(ROOT / "config" / opts["vertical_config"])
+    case = load_lift_case(ROOT / "config" / cfg).with_options(n_modes=n_modes, nonlinear=nonlinear, **opts)
+    travel = case.installation.geometry.travel_m
+    trip = SCurveTrip.plan(0.0, travel, DriveLimits(2.5, 1.0, 1.2), t0_s=1.0)
+    return build_lift(case, trip, HarmonicSway(0.5, 0.3, 0.3, 0.25), CubicModeShape(), moving=True)
+
+
+def _close(a: np.ndarray, b: np.ndarray, what: str) -> None:
+    scale = max(float(np.max(np.abs(b))), 1e-300)
+    err = float(np.max(np.abs(a - b))) / scale
+    assert err <= RTOL, f"{what}: compiled vs numpy relative difference {err:.2e} > {RTOL:g}"
+
+
+@pytest.mark.parametrize("nonlinear", [True, False], ids=["nonlinear", "linear"])
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_compiled_model_equals_reference(variant, nonlinear):
+    model, inputs = _build(variant, nonlinear)
+    cm = CompiledModel(model)
+    rng = np.random.default_rng(14)
+    n = model.n_dof
+    slack_seen = False
+    for t in (0.3, 4.7, 11.1, 23.9):
+        fr = inputs.frame(t)
+        for amp in (1e-3, 0.3):  # 0.3 m: large enough to slacken some sections (the clipped branch)
+            x = rng.normal(size=2 * n) * amp
+            q = x[:n]
+            model.reset_damping_cache()
+            cm.reset_damping_cache()
+            M, C, K, F, b0 = cm.matrices(fr)
+            mats, bnd = model.matrices(fr)
+            for got, ref, what in ((M, mats.M, "M"), (C, mats.C, "C"), (K, mats.K, "K"), (F, mats.F, "F")):
+                _close(got, ref, f"{variant} t={t} {what}")
+            np.testing.assert_array_equal(b0, bnd[:, 0])
+            xe = model.extended(q, bnd)
+            _close(cm.nonlinear_force(fr, q, b0), model.nonlinear_force(fr, xe), f"{variant} t={t} f_nl")
+            _close(cm.nonlinear_jacobian(fr, q, b0), model.nonlinear_jacobian(fr, xe), f"{variant} t={t} J_nl")
+            model.reset_damping_cache()
+            cm.reset_damping_cache()
+            _close(cm.rhs(t, x, inputs), model.rhs(t, x, inputs), f"{variant} t={t} rhs")
+            if nonlinear:
+                e, _ = model.strains(fr, xe)
+                slack_seen |= bool(np.any(e < model.strain_floor(fr)))
+    if nonlinear and model.n_vert:  # (without vertical DOFs the lateral slopes only ever stretch a rope)
+        assert slack_seen, "no random state slackened a rope: the clipped branch went untested"
+
+
+def test_jacobi_update_equals_full_decomposition():
+    """The modes of a step found from the previous step's by Jacobi rotations equal the full
+    decomposition's: eigenvalues to 1e-12 relative, and the same invariant subspaces (the projector
+    onto each well-separated mode)."""
+    model, inputs = _build("1to1_thesis", True, n_modes=4)
+    cm = CompiledModel(model)
+    n = model.n_dof
+    q = np.random.default_rng(3).normal(size=n) * 0.05
+    u_prev = None
+    for t in np.arange(2.0, 6.0, 0.1):
+        M, _, K, _, b0 = cm.matrices(inputs.frame(float(t)))
+        Kb = K - cm.nonlinear_jacobian(inputs.frame(float(t)), q, b0)
+        Kb = 0.5 * (Kb + Kb.T)
+        lam_ref, phi_ref = _generalized_eigh(Kb, M)
+        if u_prev is not None:
+            lam, phi, _, how = ks.generalized_eigh(Kb, M, u_prev, True, 1e-14, 6)
+            assert how >= 0, "the warm-started update did not converge: it fell back"
+            assert how <= 4
+            np.testing.assert_allclose(lam, lam_ref, rtol=1e-12, atol=1e-12 * lam_ref[-1])
+            gaps = np.diff(lam_ref) / lam_ref[1:]
+            for k in range(n):
+                lo = gaps[k - 1] if k else np.inf
+                hi = gaps[k] if k < n - 1 else np.inf
+                if min(lo, hi) > 1e-3:  # a well-separated mode: its M-orthogonal projector is unique
+                    P, P_ref = np.outer(phi[:, k], phi[:, k]), np.outer(phi_ref[:, k], phi_ref[:, k])
+                    np.testing.assert_allclose(P @ M, P_ref @ M, atol=1e-8)
+        _, _, u_prev, _ = ks.generalized_eigh(Kb, M, np.eye(n), False, 1e-14, 6)
+
+
+def test_jacobi_falls_back_when_not_converged():
+    """From an unrelated start and one sweep the update cannot converge: sweeps = −1 and the caller's
+    full decomposition is used (generalized_eigh then reports −1 and gives the right eigenvalues)."""
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(12, 12))
+    A = A @ A.T + np.eye(12)
+    _, _, sweeps = ks.jacobi_update(A, np.eye(12), 1e-14, 1)
+    assert sweeps == -1
+    lam, _, _, how = ks.generalized_eigh(A, np.eye(12), np.eye(12), True, 1e-14, 1)
+    assert how == -1
+    np.testing.assert_allclose(lam, np.linalg.eigvalsh(A), rtol=1e-12)
+
+
+@pytest.mark.parametrize("variant", ["1to1_thesis", "2to1_seed001_all_falls"])
+def test_compiled_steppers_follow_the_reference(variant):
+    """Both steppers, compiled and numpy, over 8 s of a trip. Without the energy sentinel: the same
+    steps and rejections and states equal to well inside the error control (the warm-started modes
+    differ from LAPACK's by round-off). With it (default 'reject'), whose accept/reject decisions
+    near its threshold follow round-off, the states still agree to a tenth of the stepper's rtol."""
+    model, inputs = _build(variant, True)
+    cases = (
+        (ModalStepper, {"energy_check": "off"}, True, 1e-7),
+        (MidpointStepper, {"dt_s": 0.02}, True, 1e-7),
+        (ModalStepper, {}, False, 1e-3),
+    )
+    for cls, kw, same_steps, rel in cases:
+        a = cls(model, inputs, kernel="numpy", **kw)
+        b = cls(model, inputs, kernel="numba", **kw)
+        worst, scale = 0.0, 0.0
+        for t in np.arange(0.5, 8.0 + 1e-9, 0.5):
+            a.advance_to(float(t))
+            b.advance_to(float(t))
+            worst = max(worst, float(np.max(np.abs(a.q - b.q))))
+            scale = max(scale, float(np.max(np.abs(a.q))))
+        if same_steps:
+            assert a.stats.steps == b.stats.steps and a.stats.rejected == b.stats.rejected, (a.stats, b.stats)
+            assert a.min_tension_n == pytest.approx(b.min_tension_n, rel=1e-6)
+            assert a.slack.episodes == b.slack.episodes
+        assert scale > 1e-3
+        assert worst <= rel * scale, f"{cls.__name__} {kw}: compiled vs numpy {worst:.2e} of {scale:.2e}"
