@@ -75,6 +75,12 @@ def describe(path: str | Path) -> dict[str, Any]:
         }
 
 
+def _qos_text(q: dict[str, Any]) -> str:
+    """``reliable, volatile, keep_last 10``; a history DDS discovery left unknown is left out."""
+    text = f"{q['reliability']}, {q['durability']}"
+    return text + (f", {q['history']} {q['depth']}" if q["history"] in ("keep_last", "keep_all") else "")
+
+
 def format_info(d: dict[str, Any]) -> str:
     label = "{:<19}".format
     lines = [
@@ -89,7 +95,7 @@ def format_info(d: dict[str, Any]) -> str:
     ]
     rows = []
     for t in d["topics"]:
-        qos = "; ".join(f"{q['reliability']}, {q['durability']}, {q['history']} {q['depth']}" for q in t["qos"]) or "-"
+        qos = "; ".join(_qos_text(q) for q in t["qos"]) or "-"
         rows.append(
             f"Topic: {t['topic']} | Type: {t['type']} | Count: {t['count']} | "
             f"Serialization Format: {t['serialization_format']} | QoS: {qos}"
