@@ -174,8 +174,9 @@ def run_graph(
     """One lock-step run of the graph into ``bag``; with ``until_trip_done`` it goes on past ``t_end_s``
     until the drive's plan is over (+ the tail), at most ``MAX_STRETCH`` x ``t_end_s``."""
     from liftsim_ros.batch.progress import ProgressBar
+    from liftsim_ros.errors import LiftsimError
     from liftsim_ros.nodes import ros_env  # noqa: F401  (AMENT_PREFIX_PATH before rclpy)
-    from liftsim_ros.nodes.graph import Graph, LockstepClock
+    from liftsim_ros.nodes.graph import Graph, LockstepClock, Watchdog
     from liftsim_ros.nodes.recorder import Recorder
 
     nodes = NODES + (("sway_operation",) if control else ()) + extra_nodes
@@ -193,6 +194,9 @@ def run_graph(
         )
         g.add_node(rec)
         clock = LockstepClock(g, dt_s=0.01, max_wait_s=MAX_WAIT_S)
+        # reports a node silent for 3 s of sim time or a graph stalled; gives up (interrupts this
+        # thread, the demo exits 1 with the reason) when that lasts MAX_WAIT_S
+        dog = Watchdog(g, silent_s=3.0, give_up_s=MAX_WAIT_S).start()
         setup = time.monotonic() - wall0
         try:
             stats = clock.run_until(t_end_s, progress=bar.update)
@@ -205,7 +209,12 @@ def run_graph(
                         break
                     bar.t_end_s = min(cap, max(done_s, clock.t_s + 1.0))
                     stats = clock.run_until(min(cap, clock.t_s + 1.0), progress=bar.update)
+        except KeyboardInterrupt:
+            if dog.fatal:
+                raise LiftsimError(f"the graph cannot recover: {dog.fatal}") from None
+            raise
         finally:
+            dog.stop()
             bar.close()
             t_fin = time.monotonic()
             rec.finish()

@@ -95,8 +95,8 @@ def run(args: argparse.Namespace) -> int:
 
     discovery = apply_discovery(getattr(args, "discovery", "localhost"))  # before rclpy loads
 
+    from liftsim_ros.levels import LEVEL_NAMES
     from liftsim_ros.nodes.graph import CORE_NODES, Graph, Watchdog
-    from liftsim_ros.nodes.messages import LEVEL_NAMES
 
     nodes = list(CORE_NODES) + ([] if args.no_monitors else [n for n in MONITORS if available(n)]) + view_nodes(args)
     pdir = Path(args.params_dir)

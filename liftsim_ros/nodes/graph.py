@@ -44,7 +44,7 @@ from rclpy.time_source import TimeSource
 from rosgraph_msgs.msg import Clock
 
 from liftsim_ros.errors import LiftsimError
-from liftsim_ros.nodes import messages as m
+from liftsim_ros.io import messages as m
 from liftsim_ros.nodes import ros_env
 
 CORE_NODES = ("building_sway", "drive_profile", "twin")
@@ -181,13 +181,14 @@ class Graph:
             if self.context.ok() and not self.thread_error:
                 self.thread_error = "the executor stopped spinning"
 
-    def problems(self, silent_s: float = 3.0) -> list[str]:
+    def problems(self, silent_s: float = 3.0, stall_s: float = 30.0) -> list[str]:
         """What a watchdog sees wrong now (empty: healthy).
 
         The background executor thread died; or a liftsim node created by this graph
         completed no callback for ``silent_s`` (wall seconds; on sim time, seconds of the
         graph's clock, so a lock-step clock waiting on a forecast is not silence); or, on
-        sim time, no callback at all completed for ``silent_s`` wall seconds (stalled).
+        sim time, no callback at all completed for ``stall_s`` wall seconds (stalled: a hung
+        callback, or a clock that stopped).
         """
         out: list[str] = []
         if self.background and self.executor is not None and self._thread is not None and not self.spinning:
@@ -203,7 +204,7 @@ class Graph:
                 if age > silent_s:
                     out.append(f"node {name} silent for {age:.1f} s of sim time")
             stall = now - max(r.last_callback_mono for r in recs.values())
-            if stall > silent_s:
+            if stall > stall_s:
                 out.append(f"graph stalled: no callback completed for {stall:.1f} s")
         else:
             for name, r in recs.items():
