@@ -52,7 +52,7 @@ installation:
   floors_m: [0.0, 20.0, 40.0, 60.0, 80.0, 100.0, 120.0, 140.0, 160.0, 180.0, 200.0, 220.0, 236.0]
 scenario:
   model:
-    n_modes: 4
+    n_modes: 4                    # from `liftsim frequencies`: modes 1-3 (all the sway reaches) within 0.1 % along the travel; f4 needs 6
     guides: auto                  # auto: on when the car is parked, off while it travels | on | off
     nonlinear: true
     vertical: true

@@ -49,7 +49,7 @@ installation:
   floors_m: [0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0]
 scenario:
   model:
-    n_modes: 4
+    n_modes: 4                    # from `liftsim frequencies`: modes 1-3 within 0.1 % along the travel; f4 needs 5
     guides: auto
     nonlinear: true
     vertical: true

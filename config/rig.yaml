@@ -15,7 +15,7 @@ installation:
   longitudinal_damping_ratio: 1.0 # critical
 scenario:
   model:
-    n_modes: 4
+    n_modes: 4                    # in-plane f1-f3 within 0.05 % of the exact Bessel values, f4 +1.27 % (needs 5; test_convergence_exact.py)
     nonlinear: true
     vertical: true
   excitation:

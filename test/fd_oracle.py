@@ -109,6 +109,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 from scipy.linalg import eig, eigh_tridiagonal
+from scipy.optimize import brentq
+from scipy.special import j0, j1, y0, y1
 
 __all__ = [
     "junction_frequencies_fd",
@@ -571,3 +573,53 @@ def moving_string_frequencies_fd(
     lam = eig(state, right=False)
     omega = np.sort(lam.imag[lam.imag > 0])
     return omega[:n_freqs] / (2.0 * np.pi)
+
+
+def bessel_string_frequencies_hz(
+    length_m: float,
+    mass_per_length_kg_m: float,
+    tension_top_n: float,
+    tension_bot_n: float,
+    n_freqs: int,
+    end_mass_kg: float | None = None,
+    end_spring_n_m: float = 0.0,
+) -> np.ndarray:
+    """Exact natural frequencies (Hz) of a string whose tension varies linearly along it.
+
+    With x up from the bottom, T = T_bot + alpha x, alpha = (T_top - T_bot)/L, the lateral
+    equation (T Y')' + m omega^2 Y = 0 has Y = a J0(xi) + b Y0(xi), xi = 2 omega sqrt(m T)/alpha.
+    Top end fixed; bottom end fixed, or (``end_mass_kg``) a point mass on a spring to ground:
+    (k - M omega^2) Y + T Y' = 0 there. A uniform tension (alpha = 0) gives n/(2L) sqrt(T/m).
+    Roots are bracketed on a fine frequency grid and refined by brentq to 1e-14.
+    """
+    m, t_top, t_bot, length = float(mass_per_length_kg_m), float(tension_top_n), float(tension_bot_n), float(length_m)
+    alpha = (t_top - t_bot) / length
+    if abs(alpha) < 1e-12 * t_top and end_mass_kg is None:
+        return np.arange(1, n_freqs + 1) / (2.0 * length) * np.sqrt(t_top / m)
+
+    def det(f: float) -> float:
+        om = 2.0 * np.pi * f
+        if end_mass_kg is None:  # symmetric in the direction of the gradient
+            xt = 2.0 * om * np.sqrt(m * t_top) / abs(alpha)
+            xb = 2.0 * om * np.sqrt(m * t_bot) / abs(alpha)
+            return float(j0(xb) * y0(xt) - j0(xt) * y0(xb))
+        if alpha <= 0.0:
+            raise ValueError("end mass: the tension must grow upwards (T_top > T_bot)")
+        xt = 2.0 * om * np.sqrt(m * t_top) / alpha
+        xb = 2.0 * om * np.sqrt(m * t_bot) / alpha
+        kk = end_spring_n_m - end_mass_kg * om**2
+        rb_j = kk * j0(xb) + 0.5 * alpha * xb * j1(xb)
+        rb_y = kk * y0(xb) + 0.5 * alpha * xb * y1(xb)
+        return float(j0(xt) * rb_y - y0(xt) * rb_j)
+
+    f_top = (n_freqs + 1.5) / (2.0 * length) * np.sqrt(max(t_top, t_bot) / m)
+    grid = np.linspace(1e-4 * f_top, f_top, 4000 * (n_freqs + 1))
+    vals = np.array([det(f) for f in grid])
+    roots = []
+    for i in np.nonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0)[0]:
+        roots.append(brentq(det, grid[i], grid[i + 1], xtol=1e-14, rtol=1e-14))
+        if len(roots) == n_freqs:
+            break
+    if len(roots) < n_freqs:
+        raise RuntimeError(f"found {len(roots)} of {n_freqs} frequencies below {f_top:.3f} Hz")
+    return np.array(roots)

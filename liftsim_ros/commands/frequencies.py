@@ -10,7 +10,13 @@ from typing import TYPE_CHECKING
 from liftsim_ros.commands.argtypes import bounded_float, bounded_int, existing_path, output_file
 
 if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
     from liftsim_ros.physics.modes import ResonanceMap
+
+#: the convergence a frequency must reach for `liftsim frequencies` to call it converged
+CONVERGENCE_TOL = 1e-3
 
 #: the most car positions of a map (the eigen-analysis runs once per position)
 MAX_HEIGHTS = 2000
@@ -40,12 +46,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from liftsim_ros.physics.config import default_case_path, load_lift_case
+    from liftsim_ros.physics.convergence import modes_needed
     from liftsim_ros.physics.modes import floors_to_avoid, resonance_map
 
     args.config = args.config or str(default_case_path())
     case = load_lift_case(args.config)
     rmap = resonance_map(case, n_heights=args.heights, speed_m_s=args.speed, n_freqs=args.modes)
     risky = floors_to_avoid(rmap, case.installation.floors_m, args.band)
+    need = modes_needed(case, n_freqs=4, tol=CONVERGENCE_TOL)
     if args.plot:
         plot_resonance_map(rmap, Path(args.plot), case.installation.name)
     if args.json:
@@ -59,14 +67,38 @@ def run(args: argparse.Namespace) -> int:
                 "out_of_plane": rmap.car_side_hz[:, 1, :].round(5).T.tolist(),
             },
             "floors_to_avoid_m": risky,
+            "modes_needed_for_0p1_percent": {
+                "n_modes": case.scenario.model.n_modes,
+                "by_section_and_mode": {name: need[i].tolist() for i, name in enumerate(TITLES)},
+            },
             "plot": args.plot or None,
         }
         print(json.dumps(out, indent=2))
         return 0
     print(format_report(rmap, risky, case.installation.floors_m))
+    print("\n" + format_modes_needed(need, case.scenario.model.n_modes))
     if args.plot:
         print(f"\nplot: {args.plot}")
     return 0
+
+
+def format_modes_needed(need: NDArray[np.int64], n_modes: int) -> str:
+    """The N each section's modes 1-4 need for 0.1 % (the worst car height), against the case's N."""
+    lines = [
+        f"sine modes N each frequency needs to be within {CONVERGENCE_TOL:.1%} of the converged value "
+        f"(worst along the travel; this case uses N = {n_modes}):",
+        f"{'section':<9} " + " ".join(f"{'f' + str(k + 1):>4}" for k in range(need.shape[1])),
+    ]
+    for i, name in enumerate(TITLES):
+        lines.append(f"{name:<9} " + " ".join(f"{int(n):>4}" for n in need[i]))
+    short = sorted({k + 1 for k in range(need.shape[1]) if int(need[:, k].max()) > n_modes})
+    lines.append(
+        "all within 0.1 % at this N"
+        if not short
+        else f"at N = {n_modes}: mode(s) {', '.join(map(str, short))} not within 0.1 % (set scenario.model.n_modes "
+        f"to {int(need.max())} for all four)"
+    )
+    return "\n".join(lines)
 
 
 def format_report(rmap: ResonanceMap, risky: list[float], floors: tuple[float, ...]) -> str:
