@@ -44,8 +44,9 @@ def _browser() -> str:
 
 
 def console_table(stdout: str) -> list[list[str]]:
-    """The comparison table as the console printed it: cells split on runs of 2+ spaces."""
-    lines = stdout.split("=== before and after", 1)[1].splitlines()[1:]
+    """The comparison table's rows below its header line, as the console printed them (cells split on
+    runs of 2+ spaces)."""
+    lines = stdout.split("=== before and after", 1)[1].splitlines()[2:]
     rows = []
     for line in lines:
         if not line.strip():
