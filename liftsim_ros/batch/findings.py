@@ -265,7 +265,7 @@ class Findings:
                 warns = len(eps) - errors
                 lines.append(
                     f"  {ROPES.get(sec, sec)}: {len(eps)} episode{'s' if len(eps) != 1 else ''} ({errors} ERROR, "
-                    f"{warns} WARN), {self.contacts.get(sec, 0)} contact events, "
+                    f"{warns} WARN), {_n(self.contacts.get(sec, 0), 'contact event')}, "
                     f"{sum(e.duration_s for e in eps if e.level >= 2):.1f} s at ERROR (touching)"
                 )
                 for ep in eps[:per_rope]:
@@ -322,6 +322,10 @@ def format_table(rows: Sequence[Sequence[str]]) -> str:
     return "\n".join(
         "  ".join(c.ljust(widths[0]) if i == 0 else c.rjust(widths[i]) for i, c in enumerate(r)) for r in rows
     )
+
+
+def _n(n: int, what: str) -> str:
+    return f"{n} {what}{'s' if n != 1 else ''}"
 
 
 def _and(words: list[str]) -> str:

@@ -34,7 +34,7 @@ h1 { font-size: 1.5em; } h2 { font-size: 1.2em; margin-top: 1.6em; border-bottom
 .clear { background: #eafaf1; border-left-color: #27ae60; }
 table { border-collapse: collapse; margin: .8em 0; } td, th { border: 1px solid #bbb; padding: .3em .7em; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; } th { background: #f0f0f0; }
-pre { background: #f7f7f7; padding: .7em; overflow-x: auto; font-size: .85em; }
+pre { background: #f7f7f7; padding: .7em; white-space: pre-wrap; font-size: .85em; }
 figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: .9em; color: #555; }
 """
