@@ -214,6 +214,7 @@ def test_bagio_needs_inputs(tmp_path: Path) -> None:
         bagio.read_inputs(tmp_path / "b")
 
 
+@pytest.mark.slow
 def test_coupled_2to1_case_simulates_and_reports_ride_quality(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
