@@ -19,7 +19,10 @@ moving_model (true: guides-off model of a travelling car), marker_magnify (10), 
 is faded in so a twin started on a swaying building sees no step); health bounds lag_warn_s
 (0.1) and lag_error_s (1.0); input bounds max_sway_m (5), max_sway_velocity_m_s (10),
 max_sway_acc_m_s2 (50) (a /building/sway/state outside them is dropped and counted);
-restart (true: re-initialise after a solver failure), restart_after_s (1.0).
+restart (true: re-initialise after a solver failure), restart_after_s (1.0); on wall time
+max_advance_per_tick_s (0.25: a tick integrates at most this much, so a catch-up never holds
+the executor; the lag shows instead) and resync_after_s (2.0: further behind, the core is
+restarted at the clock from its current state, counted as ``resyncs`` and WARN for 5 s).
 
 The core starts at the first sway sample (or after sway_timeout_s without one).
 
@@ -57,7 +60,7 @@ from liftsim_ros.errors import ConfigError, SimulationError
 from liftsim_ros.io import messages as m
 from liftsim_ros.levels import WARN
 from liftsim_ros.monitors import input_checks as ic
-from liftsim_ros.monitors.twin_health import HealthBounds, OutputHealth, Recovery
+from liftsim_ros.monitors.twin_health import HealthBounds, OutputHealth, Recovery, state_is_good
 from liftsim_ros.nodes.outlets import Outlets
 from liftsim_ros.nodes.ros_env import (
     StatusReporter,
@@ -104,6 +107,7 @@ class TwinNode(Node):
             "forecast": True, "estimate_wait_s": 3.0, "start_ramp_s": -1.0, "method": "midpoint",
             "forecast_method": "modal", "lag_warn_s": 0.1, "lag_error_s": 1.0, "max_sway_m": 5.0,
             "max_sway_velocity_m_s": 10.0, "max_sway_acc_m_s2": 50.0, "restart": True, "restart_after_s": 1.0,
+            "max_advance_per_tick_s": 0.25, "resync_after_s": 2.0,
         })  # fmt: skip
         self.p = p
         settings = TwinOutputSettings(float(p["rate_hz"]), float(p["slow_rate_hz"]), float(p["marker_magnify"]))
@@ -121,6 +125,7 @@ class TwinNode(Node):
         self.output_health = OutputHealth(HealthBounds(float(p["rate_hz"]), lag_warn_s=float(p["lag_warn_s"]),
                                                        lag_error_s=float(p["lag_error_s"])))  # fmt: skip
         self.recovery = Recovery(retry_every_s=float(p["restart_after_s"]))
+        self.resyncs, self.skipped_backlog_s, self._resync_at_s = 0, 0.0, -1e18
         self.dropped: dict[str, int] = {}
         self.health.extra_checks.append(self._health_checks)
         self.health.extra_values.append(self._health_values)
@@ -322,6 +327,12 @@ class TwinNode(Node):
         if self.core is None or self.error:
             return False
         target = self._target_s(t_ns)
+        if not self.sim_time:  # wall time: one tick never holds the executor for a long catch-up
+            behind = target - self.core.t_s
+            if behind > float(self.p["resync_after_s"]):
+                self._resync(t_ns, behind)
+                return False
+            target = min(target, self.core.t_s + float(self.p["max_advance_per_tick_s"]))
         if target <= self.core.t_s:
             return False
         try:
@@ -330,6 +341,26 @@ class TwinNode(Node):
             self._fail(exc)
             return False
         return True
+
+    def _resync(self, t_ns: int, behind_s: float) -> None:
+        """The core fell further behind than resync_after_s (an overloaded machine): restart it at the
+        target from its current state (rest if that is not good), skipping the backlog; counted, WARN."""
+        old = self.core
+        assert old is not None
+        st = old.stepper
+        good = state_is_good(st.q, st.v)
+        self.core = None
+        self._start_core(t_ns, st.q.copy() if good else None, st.v.copy() if good else None, ramp_s=0.0)
+        assert self.core is not None
+        self.core.envelope_m = np.maximum(self.core.envelope_m, old.envelope_m)
+        self.resyncs += 1
+        self.skipped_backlog_s += behind_s
+        self._resync_at_s = self.core_s(t_ns)
+        self.get_logger().warning(
+            f"core {behind_s:.2f} s behind its inputs (> resync_after_s): restarted at the clock from "
+            f"{'its current state' if good else 'rest'}, {behind_s:.2f} s not integrated"
+        )
+        self.status.check_level()
 
     def _fail(self, exc: Exception) -> None:
         self.health.error = f"{type(exc).__name__}: {exc}"
@@ -439,6 +470,10 @@ class TwinNode(Node):
         if self.recovery.recovering(self.core_s(t_ns)):
             out.append((WARN, f"recovering: re-initialised from {self.recovery.restarted_from} "
                               f"after {self.recovery.last_error}"))  # fmt: skip
+        if self.core_s(t_ns) - self._resync_at_s < 5.0:
+            lim = float(self.p["resync_after_s"])
+            out.append((WARN, f"overloaded: the core fell over {lim:g} s behind and was restarted at the clock "
+                              f"({self.resyncs} times, {self.skipped_backlog_s:.1f} s skipped)"))  # fmt: skip
         level, why, _ = self.output_health.grade(t_ns, self.health.lag_s)
         out.append((level, why))
         return out
@@ -446,6 +481,7 @@ class TwinNode(Node):
     def _health_values(self) -> dict[str, object]:
         values: dict[str, object] = {f"dropped_{k}": n for k, n in sorted(self.dropped.items())}
         values.update(self.recovery.values())
+        values.update({"resyncs": self.resyncs, "skipped_backlog_s": round(self.skipped_backlog_s, 3)})
         values.update(self.output_health.grade(now_ns(self), self.health.lag_s)[2])
         return values
 
