@@ -1,4 +1,4 @@
-# resonance_monitor: primary / parametric / 2:1 autoparametric resonance risk (physics.md §7).
+# resonance_monitor: primary / parametric / 2:1 autoparametric resonance risk (docs/model.md §7).
 # Bands are relative distances from the condition, as fractions of the sway frequency.
 resonance_monitor:
   ros__parameters:

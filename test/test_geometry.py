@@ -1,4 +1,4 @@
-"""Shaft geometry: the four 1:1 sections (physics.md §1) and the n:1 free lengths."""
+"""Shaft geometry: the four 1:1 sections (docs/model.md §1) and the n:1 free lengths."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""S-curve drive profiles against closed forms (physics.md §2)."""
+"""S-curve drive profiles against closed forms (docs/model.md §2)."""
 
 from __future__ import annotations
 

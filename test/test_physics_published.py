@@ -1,4 +1,4 @@
-"""The published numbers of physics.md §8 (thesis Ch. 3–5), model value against thesis value.
+"""The published numbers of docs/model.md §8 (thesis Ch. 3–5), model value against thesis value.
 
 Figures in the thesis were read off plots and depend on its modelling
 choices; where the model misses a number by more than a few per cent the

@@ -1,4 +1,4 @@
-"""Static equilibrium of the quasi-static tensions (physics.md §4), checked by free bodies.
+"""Static equilibrium of the quasi-static tensions (docs/model.md §4), checked by free bodies.
 
 The free-body computation below is written independently of
 :mod:`liftsim_ros.physics.tension`: every section's per-rope tension is

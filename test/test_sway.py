@@ -1,4 +1,4 @@
-"""Building sway: mode shapes, sway sources and ξ at a moving point (physics.md §3)."""
+"""Building sway: mode shapes, sway sources and ξ at a moving point (docs/model.md §3)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Rope impact risk: the rope's displacement against the installation's clearances (physics.md §7).
+"""Rope impact risk: the rope's displacement against the installation's clearances (docs/model.md §7).
 
 Clearances are configured per section and direction (:class:`Clearances`,
 YAML under ``installation.clearances``, see :func:`parse_clearances`):

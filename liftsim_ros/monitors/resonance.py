@@ -1,4 +1,4 @@
-"""Resonance risk of every rope section and plane (physics.md §7).
+"""Resonance risk of every rope section and plane (docs/model.md §7).
 
 For each section, plane and rope mode n, with the sway frequency f_s of that
 plane (from the live sway estimate) and the instantaneous rope frequency f_n

@@ -224,7 +224,7 @@ class RopeSet:
 
 @dataclass(frozen=True)
 class LiftGeometry:
-    """Shaft layout of a 1:1 installation (physics.md §1); heights from the bottom landing."""
+    """Shaft layout of a 1:1 installation (docs/model.md §1); heights from the bottom landing."""
 
     sheave_height_m: float
     travel_m: float

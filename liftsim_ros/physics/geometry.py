@@ -1,6 +1,6 @@
 """Shaft geometry: rope-section lengths, end heights and material velocities.
 
-1:1 roping (physics.md §1), z upward from the bottom landing, car height ht.
+1:1 roping (docs/model.md §1), z upward from the bottom landing, car height ht.
 
 === ============================ ================= ================= =========================
  i  section                      top end           bottom end        length

@@ -5,7 +5,7 @@ stored as a list of phases ``(t_start_s, t_end_s, jerk_m_s3)`` plus the exact st
 (position m, velocity m/s, acceleration m/s²) at every phase boundary, so sampling is a
 bisection and one cubic: cheap enough to be called at every integrator step.
 
-Rest-to-rest trip (physics.md §2) over a distance d with limits V, A, J — seven phases
+Rest-to-rest trip (docs/model.md §2) over a distance d with limits V, A, J — seven phases
 +J, 0 (hold +A), −J, 0 (cruise at V), −J, 0 (hold −A), +J. The peak velocity v_p solves
 d = v_p·T_acc(v_p), where T_acc(v) = v/A + A/J when v ≥ A²/J (a_max reached) and
 T_acc(v) = 2·sqrt(v/J) otherwise; in closed form

@@ -34,7 +34,7 @@ Prescribed end motions (building sway at the sheave, diverter pulley, car and
 counterweight heights; zero at the pit) enter F through the boundary columns
 of the section matrices (their displacement, velocity and acceleration).
 
-Nonlinear stretching (physics.md §6): the dynamic strain of section i is
+Nonlinear stretching (docs/model.md §6): the dynamic strain of section i is
 uniform along it,
 
     e_i = (u_top − u_bot)/L_i + 1/(2 L_i²) Σ_planes ∫_0^1 U_s² ds,
@@ -656,7 +656,7 @@ class RopeCarModel:
         The strain is the dynamic tension over n EA: e = k (δ_u + S) / (n EA), k the axial
         stiffness, δ_u the sling's elongation from its end displacements and S = ½ ∫ V_z² + W_z² dz
         the section's stretching by its lateral slopes (for a 1:1 section with rigid ends
-        e = δ_u / L + S / L, physics.md §6).
+        e = δ_u / L + S / L, docs/model.md §6).
         """
         e, slope, _ = self._strain_parts(fr, x_ext)
         return e, slope

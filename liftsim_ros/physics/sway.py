@@ -1,4 +1,4 @@
-"""Building sway (physics.md §3): mode shapes ψ(s) and sources of the machine-room motion S(t).
+"""Building sway (docs/model.md §3): mode shapes ψ(s) and sources of the machine-room motion S(t).
 
 The lateral displacement of the building at height z is ξ(z, t) = ψ(z/H)·S(t), with
 S = (S_v in-plane, S_w out-of-plane) the displacement at the machine-room level H and

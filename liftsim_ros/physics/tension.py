@@ -1,4 +1,4 @@
-"""Quasi-static rope tensions (physics.md §4), per rope, for the 1:1 or n:1 lift.
+"""Quasi-static rope tensions (docs/model.md §4), per rope, for the 1:1 or n:1 lift.
 
 Each section carries the weight and rigid-body inertia of what hangs from it
 plus its own weight. With x measured down from a section's top end:
