@@ -15,7 +15,8 @@ Reported: RSS at the end of the warm-up (``warmup_s``) and at the end, the growt
 and MB per hour (a slope fitted over the samples after the warm-up, so one late
 allocation does not dominate), missed deadlines (count and per cent of ticks), the
 output rate (published / s over the measured part and its worst ``sample_s`` window),
-and every problem seen. Measured, never asserted in tests.
+and the watchdog's reports (counted per kind; the run goes on through them, and says
+whether the watchdog would have given up). Measured, never asserted in tests.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from __future__ import annotations
 import itertools
 import os
 import time
+from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -42,6 +44,16 @@ def rss_mb(pid: int | None = None) -> float:
     except OSError:
         pass
     return float("nan")
+
+
+def _summary(lines: list[str]) -> str:
+    """Watchdog report lines as counts per kind, with the longest silence (s)."""
+    if not lines:
+        return "none"
+    kinds = Counter(line.removeprefix("liftsim watchdog: ").split(" for ")[0] for line in lines)
+    longest = max((float(x.split(" for ")[1].split()[0]) for x in lines if " for " in x and "giving up" not in x),
+                  default=0.0)  # fmt: skip
+    return "; ".join(f"{k} x{n}" for k, n in kinds.most_common()) + f"; longest first report {longest:.1f} s"
 
 
 def _num(values: dict[str, object], key: str) -> float:
@@ -107,7 +119,7 @@ def run_soak_bench(
                     samples.append(rec)
                     log(f"soak {el:7.0f} s: rss {rec['rss_mb']:.1f} MB (+ worker {worker:.1f}), "
                         f"missed {rec['missed']:.0f} of {rec['ticks']:.0f} outputs")  # fmt: skip
-                if el >= duration_s or dog.fatal:
+                if el >= duration_s:  # a soak goes on through problems: they are what it counts
                     break
                 time.sleep(min(0.5, max(0.0, next_t - time.monotonic())))
         finally:
@@ -142,8 +154,8 @@ def run_soak_bench(
         "solver_failures": int(last["failures"]),
         "lag_max_s": round(max(s["lag_s"] for s in meas), 4),
         "callback_exceptions": exceptions,
-        "watchdog_problems": problems or "none",
-        "watchdog_fatal": dog.fatal or "none",
+        "watchdog_reports": _summary(problems),
+        "watchdog_would_give_up": dog.fatal or "never",
         "twin_status_end": f"{level}: {message}",
     }
 
