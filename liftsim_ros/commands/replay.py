@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
             clock_rate_hz=args.clock,
             delay_s=args.delay,
         )
-        executor = player_node.SingleThreadedExecutor()
+        executor = player_node.SupervisedExecutor()
         executor.add_node(node)
         try:
             why = player_node.spin_until_stopped(executor, done=node.done.is_set)

@@ -29,7 +29,7 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 import rclpy
 import rclpy.qos as rq
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -40,7 +40,7 @@ from liftsim_ros.io.cdr import message_class
 from liftsim_ros.io.playback import PlaybackOptions, PlaybackSchedule, offer_qos_for_recorded
 from liftsim_ros.io.reader import BagReader
 from liftsim_ros.nodes.recorder import qos_to_rclpy, spin_until_stopped
-from liftsim_ros.nodes.ros_env import declare
+from liftsim_ros.nodes.ros_env import SupervisedExecutor, declare
 
 CLOCK_TOPIC = "/clock"
 #: messages published per wake-up at most, so /clock and stop requests are served in bursts
@@ -240,7 +240,7 @@ def main(args: list[str] | None = None) -> None:
         except (ConfigError, BagError) as exc:
             print(f"player: error: {exc}", file=sys.stderr)
             raise SystemExit(1) from None
-        executor = SingleThreadedExecutor()
+        executor = SupervisedExecutor()  # a callback exception is caught and reported, not fatal
         executor.add_node(node)
         try:
             why = spin_until_stopped(executor, done=node.done.is_set)

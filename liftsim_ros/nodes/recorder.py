@@ -43,7 +43,7 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 import rclpy
 import rclpy.qos as rq
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -56,7 +56,7 @@ from liftsim_ros.io.metadata import BagMetadata
 from liftsim_ros.io.qos import DURABILITY, DURATION_INFINITE_NS, HISTORY, LIVELINESS, RELIABILITY, QosProfile
 from liftsim_ros.io.recording import Recording, RecordingStats, diagnostic_status, request_qos_for_offers
 from liftsim_ros.io.writer import BagWriter, WriterOptions
-from liftsim_ros.nodes.ros_env import declare
+from liftsim_ros.nodes.ros_env import SupervisedExecutor, declare
 
 _LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, DiagnosticStatus.STALE)
 #: messages taken from one subscription per executor callback (the rest wait for the next one)
@@ -462,7 +462,7 @@ def main(args: list[str] | None = None) -> None:
         except (ConfigError, BagError) as exc:
             print(f"recorder: error: {exc}", file=sys.stderr)
             raise SystemExit(1) from None
-        executor = SingleThreadedExecutor()
+        executor = SupervisedExecutor()  # a callback exception is caught and reported, not fatal
         executor.add_node(node)
         started = time.monotonic()
         try:
