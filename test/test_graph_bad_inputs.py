@@ -18,11 +18,13 @@ import pytest
 from ros_fixtures import running_graph
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectory
 
 from liftsim_ros.errors import NonFiniteStateError
 from liftsim_ros.io import messages as m
 from liftsim_ros.nodes import ros_env
 from liftsim_ros.nodes.graph import LockstepClock
+from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
 
 F_HZ, AMP_M = 0.3, 0.05
 BAD = {  # step index (10 ms steps) -> how the sample at that step is corrupted
@@ -178,6 +180,32 @@ def test_bad_drive_commands_rejected(graph):
 def msg_ok(plan) -> bool:
     """Every time field of a plan message is inside its type's range."""
     return all(0 <= p.time_from_start.sec <= 2**31 - 1 for p in plan.points) and plan.header.stamp.sec >= 0
+
+
+def test_plan_with_invalid_time_fields_dropped(graph):
+    g, probe, clock, _, _, _ = graph
+    twin = g["twin"]
+    pub = probe.create_publisher(JointTrajectory, "/drive/plan", ros_env.topic_qos("/drive/plan"))
+    assert g.wait_for(lambda: pub.get_subscription_count() > 0, 10.0)
+    plans = twin.health.plans
+    t = clock.t_s
+    good = m.plan_msg(m.PlanKnots.of(SCurveTrip.plan(20.0, 30.0, DriveLimits(1.0, 0.5, 0.5), t + 1.0)))
+    bad_dur = m.plan_msg(m.PlanKnots.of(SCurveTrip.plan(20.0, 30.0, DriveLimits(1.0, 0.5, 0.5), t + 1.0)))
+    bad_dur.points[-1].time_from_start.nanosec = 4_000_000_000
+    bad_stamp = m.plan_msg(m.PlanKnots.of(SCurveTrip.plan(20.0, 30.0, DriveLimits(1.0, 0.5, 0.5), t + 1.0)))
+    bad_stamp.header.stamp.sec = -5
+    for msg in (bad_dur, bad_stamp):
+        pub.publish(msg)
+        clock.run_until(clock.t_s + 0.2)
+    assert g.wait_for(lambda: twin.dropped.get("plan_nanosec_range") == 1 and twin.dropped.get("plan_sec_range") == 1,
+                      5.0), twin.dropped  # fmt: skip
+    assert twin.health.plans == plans  # neither was used
+    pub.publish(good)  # a valid plan from the same publisher is taken
+    assert g.wait_for(lambda: twin.health.plans == plans + 1, 5.0)
+    clock.run_until(clock.t_s + 1.1)
+    vals = m.diagnostic_values(probe.statuses("liftsim/twin")[-1])
+    assert vals["dropped_plan_nanosec_range"] == "1" and vals["dropped_plan_sec_range"] == "1"
+    probe.destroy_publisher(pub)
 
 
 def test_integrator_failure_is_error_then_recovers(graph):

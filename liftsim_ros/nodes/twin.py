@@ -225,6 +225,10 @@ class TwinNode(Node):
     def on_drive_state(self, msg: JointTrajectory) -> None:
         if self.have_plan:
             return
+        bad = self._time_fields_reject(msg, "/drive/state")
+        if bad:
+            self._drop(f"drive_state_{bad}")
+            return
         try:
             t_ns, st = m.drive_state_from_msg(msg)
         except ValueError:
@@ -235,7 +239,23 @@ class TwinNode(Node):
             if self.core is not None:
                 self.core.set_profile(self.profile)
 
+    def _time_fields_reject(self, msg: JointTrajectory, topic: str) -> str:
+        """"" when the header stamp and every time_from_start are valid Time/Duration values; else the reason."""
+        checks = [ic.check_stamp(msg.header.stamp, f"{topic} header.stamp")]
+        for i, p in enumerate(msg.points):
+            d = p.time_from_start
+            checks.append(ic.check_time_fields(d.sec, d.nanosec, f"{topic} points[{i}].time_from_start"))
+        bad = next((v for v in checks if not v.accepted), None)
+        if bad is None:
+            return ""
+        self.get_logger().warning(bad.message)
+        return bad.code
+
     def on_plan(self, msg: JointTrajectory) -> None:
+        bad = self._time_fields_reject(msg, "/drive/plan")
+        if bad:
+            self._drop(f"plan_{bad}")
+            return
         try:
             k = m.plan_from_msg(msg, self.epoch_ns)
             travel = self.case.installation.geometry.travel_m
