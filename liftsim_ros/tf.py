@@ -19,8 +19,8 @@ Frames (REP-105 style: one tree, z up, x in-plane, y out-of-plane, all axes para
   shaft geometry and x_cw the markers' counterweight rope line.
 
 ``tf2_msgs`` has no wheel for this ROS install, so ``tf2_msgs/msg/TFMessage``
-(``geometry_msgs/TransformStamped[] transforms``) is CDR-encoded here from installed
-``geometry_msgs`` classes (:func:`tf_message_cdr`), and its ``.msg`` definition and type
+(``geometry_msgs/TransformStamped[] transforms``) is CDR-encoded here by hand
+(:func:`tf_message_cdr`; the tests compare it with rosbags' and rclpy's encodings), and its ``.msg`` definition and type
 description are vendored (:data:`liftsim_ros.io.schemas.VENDORED_PREFIX`), so bags and the
 Foxglove view carry it with a proper ``ros2msg`` schema and RIHS01 hash. Nothing here publishes
 on DDS: the transforms are *recorded* (batch runner, recorder) and *served* (Foxglove view),
@@ -29,6 +29,7 @@ computed by :class:`TfTracker` from the drive state and sway messages.
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
 from typing import Any
 
@@ -99,28 +100,27 @@ def dynamic_transforms(geo: FrameGeometry, car_height_m: float, sway_xy_m: tuple
     ]
 
 
+_TIME = struct.Struct("<iI")
+_TRANSFORM = struct.Struct("<7d")
+
+
 def tf_message_cdr(t_ns: int, transforms: list[Transform]) -> bytes:
     """CDR bytes of a ``tf2_msgs/msg/TFMessage`` (every transform stamped ``t_ns``), exactly
-    as rclpy's typesupport would put them on the wire."""
-    import struct
-
-    from geometry_msgs.msg import TransformStamped
-
-    from liftsim_ros.io.cdr import CDR_LE_HEADER, encode_into
+    as rclpy's typesupport puts them on the wire: ``uint32`` count, then per
+    ``geometry_msgs/TransformStamped`` the header (``int32 sec``, ``uint32 nanosec``, frame id),
+    the child frame id and translation + rotation (7 ``float64``, aligned to 8)."""
+    from liftsim_ros.io.cdr import CDR_LE_HEADER, align, encode_string
 
     buf = bytearray(CDR_LE_HEADER)
     buf.extend(struct.pack("<I", len(transforms)))
     sec, nsec = divmod(int(t_ns), 1_000_000_000)
     for tr in transforms:
-        msg = TransformStamped()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-        msg.header.frame_id = tr.parent
-        msg.child_frame_id = tr.child
-        t = msg.transform.translation
-        t.x, t.y, t.z = tr.translation_m
-        r = msg.transform.rotation
-        r.x, r.y, r.z, r.w = tr.rotation
-        encode_into(buf, msg)
+        align(buf, 4)
+        buf.extend(_TIME.pack(sec, nsec))
+        encode_string(buf, tr.parent)
+        encode_string(buf, tr.child)
+        align(buf, 8)
+        buf.extend(_TRANSFORM.pack(*tr.translation_m, *tr.rotation))
     return bytes(buf)
 
 

@@ -240,6 +240,20 @@ def test_tf_message_decodes_strictly_with_the_vendored_schema():
     assert (frames[0].header.stamp.sec, frames[0].header.stamp.nanosec) == (5, 250_000_001)
     assert bytes(typestore.serialize_cdr(typestore.deserialize_cdr(static, "tf2_msgs/msg/TFMessage"),
                                          "tf2_msgs/msg/TFMessage")) == static  # fmt: skip
+    # and the hand encoder equals TFMessage composed from rclpy's TransformStamped (count + items)
+    from geometry_msgs.msg import TransformStamped
+
+    from liftsim_ros.io.cdr import CDR_LE_HEADER, encode_into
+    from liftsim_ros.tf import dynamic_transforms
+
+    buf = bytearray(CDR_LE_HEADER + (3).to_bytes(4, "little"))
+    for tr in dynamic_transforms(geo, 84.0, (0.0, 0.0)):
+        ts = TransformStamped(child_frame_id=tr.child)
+        ts.header.frame_id, ts.header.stamp.sec, ts.header.stamp.nanosec = tr.parent, 5, 250_000_001
+        ts.transform.translation.x, ts.transform.translation.y, ts.transform.translation.z = tr.translation_m
+        ts.transform.rotation.w = 1.0
+        encode_into(buf, ts)
+    assert bytes(buf) == dyn
 
 
 def _strict_read_everything(path: Path) -> dict[str, list[Any]]:
