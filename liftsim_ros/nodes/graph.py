@@ -11,9 +11,22 @@ step, waits until every node that has ``ready_for(t_ns) -> bool`` says it has
 done the work due at that time (the twin: its tick ran, the core has caught up,
 no forecast is pending). The run therefore goes as fast as the graph computes,
 faster than real time, and each node sees every clock step (deterministic up to
-message-arrival order, which the twin's input delay absorbs). The clock is
-re-sent while waiting (``/clock`` is best-effort); a step that does not become
-ready within ``max_wait_s`` raises :class:`LockstepTimeout`.
+message-arrival order, which the twin's input delay absorbs). A step that does
+not become ready within ``max_wait_s`` raises :class:`LockstepTimeout`. Two ways:
+
+- **in process** (a graph started with ``background=False``; ``liftsim demo``):
+  the clock sets every node's ROS clock directly (each time source's ``/clock``
+  subscription is removed, so there is no delivery per node and step), runs the
+  executor itself in the calling thread and checks ``ready_for`` after each
+  callback: readiness is seen the moment the callback that completes it returns,
+  nothing sleeps. It also drops the nodes' default QoS event handlers
+  (incompatible-QoS warnings), which would otherwise be rebuilt into every wait
+  set. ``/clock`` is still published once per step for the recorder and outside
+  subscribers. ``Graph(parameter_services=False)`` leaves out the six parameter
+  services per node that nobody calls in a demo.
+- **over DDS** (a graph spinning in its background thread; the tests' probes):
+  ``/clock`` is published and re-sent while waiting (it is best-effort), and
+  readiness is polled.
 
 Typical use (what ``liftsim demo`` needs)::
 
@@ -36,6 +49,7 @@ from typing import Any
 import rclpy
 from rclpy.clock_type import ClockType
 from rclpy.context import Context
+from rclpy.event_handler import QoSEventHandler
 from rclpy.executors import ShutdownException, TimeoutException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -184,8 +198,8 @@ class Graph:
     def problems(self, silent_s: float = 3.0, stall_s: float = 30.0) -> list[str]:
         """What a watchdog sees wrong now (empty: healthy).
 
-        The background executor thread died; or a liftsim node created by this graph
-        completed no callback for ``silent_s`` (wall seconds; on sim time, seconds of the
+        The background executor thread died; or a liftsim node created by this graph (one
+        with a timer) completed no callback for ``silent_s`` (wall seconds; on sim time, seconds of the
         graph's clock, so a lock-step clock waiting on a forecast is not silence); or, on
         sim time, no callback at all completed for ``stall_s`` wall seconds (stalled: a hung
         callback, or a clock that stopped).
@@ -193,7 +207,8 @@ class Graph:
         out: list[str] = []
         if self.background and self.executor is not None and self._thread is not None and not self.spinning:
             out.append(f"executor thread died: {self.thread_error or 'ended'}")
-        recs = {n: ros_env.faults(self.nodes[n]) for n in self.names if n in self.nodes}
+        # nodes with a timer beat at least at its rate; a subscription-only node (a viewer) may be quiet
+        recs = {n: ros_env.faults(self.nodes[n]) for n in self.names if n in self.nodes and list(self.nodes[n].timers)}
         if not recs:
             return out
         now = time.monotonic()
@@ -344,6 +359,22 @@ class LockstepStats:
         return self.sim_s / self.wall_s if self.wall_s > 0 else 0.0
 
 
+def _drop_qos_event_handlers(node: Node) -> None:
+    """Remove the default QoS event handlers (incompatible QoS / type warnings) of a node's publishers
+    and subscriptions from its waitables: two per endpoint, each rebuilt into every executor wait set
+    (120 in the demo graph, most of the executor's wait-set work). Inside one graph whose endpoints
+    all take their QoS from the contract there is nothing for them to report."""
+    for ent in [*node.publishers, *node.subscriptions]:
+        handlers = getattr(ent, "event_handlers", None)
+        if not handlers:
+            continue
+        for h in list(handlers):
+            if isinstance(h, QoSEventHandler):
+                node.remove_waitable(h)
+                handlers.remove(h)
+                h.destroy()
+
+
 class LockstepClock:
     """Drives a graph's sim time: set the clock to t, wait for ``ready_for(t)``, step.
 
@@ -393,6 +424,7 @@ class LockstepClock:
                 owner = getattr(getattr(sub, "callback", None), "__self__", None)
                 if isinstance(owner, TimeSource):  # the time source's own /clock subscription
                     node.destroy_subscription(sub)
+            _drop_qos_event_handlers(node)
             self._clocks[id(node)] = node.get_clock()
 
     def _waiting(self) -> list[str]:
@@ -422,11 +454,12 @@ class LockstepClock:
         self._pub.publish(msg)
         g = self.graph
         deadline = time.monotonic() + self.max_wait_s
+        # always the same timeout: rclpy keeps the batch of ready callbacks of one wait only while the
+        # arguments stay the same (a different timeout would throw the rest away and wait again). What is
+        # still pending when the graph is ready (recorder deliveries, monitor timers) runs in the next step.
         while self._waiting():
             if not g.spin_once(timeout_s=self.resend_s) and time.monotonic() > deadline:
                 raise self._timeout()
-        while g.spin_once(timeout_s=0.0):  # whatever else is due now (monitor timers, deliveries)
-            pass
 
     def _step_over_dds(self, msg: Clock) -> None:
         self._pub.publish(msg)
