@@ -132,7 +132,7 @@ class FoxgloveView:
 # ---------------------------------------------------------------------------
 
 
-def _names(topic: str, n_modes: int) -> list[str]:
+def _names(topic: str, n_modes: int, case: Any = None) -> list[str]:
     """The JointState names the twin puts on ``topic`` with ``n_modes`` rope modes, in order
     (built with the twin's codecs; the twin tabulates 4 car-side and 3 vertical frequencies)."""
     import numpy as np
@@ -144,14 +144,17 @@ def _names(topic: str, n_modes: int) -> list[str]:
         return list(m.envelope_msg(0, z, z, z, np.zeros(4)).name)
     if topic == "/twin/rope/frequencies":
         return list(m.frequencies_msg(0, np.zeros((2, 4, n_modes)), np.zeros((2, 4)), np.zeros(3)).name)
+    if topic == "/twin/risk/impact":  # the contract: the same names in the same order in every message
+        clear = case.installation.clearances if case is not None else None
+        return [f"{s}/{k}" for s, _ in (clear.items() if clear is not None else []) for k in ("margin_m", "level")]
     if topic == "/building/sway/estimate":
         return list(m.sway_estimate_msg(0, (0.0, 0.0), (0.0, 0.0), True).name)
     raise KeyError(topic)
 
 
-def _named_path(topic: str, name: str, n_modes: int, field: str = "position") -> dict[str, Any]:
+def _named_path(topic: str, name: str, n_modes: int, field: str = "position", case: Any = None) -> dict[str, Any]:
     return {
-        "value": f"{topic}.{field}[{_names(topic, n_modes).index(name)}]",
+        "value": f"{topic}.{field}[{_names(topic, n_modes, case).index(name)}]",
         "enabled": True,
         "timestampMethod": "headerStamp",
         "label": name,
@@ -162,6 +165,12 @@ def _risk_topic() -> str:
     """The impact monitor's risk topic of the contract (``/twin/risk/impact`` or ``/twin/risk``)."""
     names = [t.name for t in contract.TOPICS]
     return next((n for n in ("/twin/risk/impact", "/twin/risk") if n in names), names[0])
+
+
+def _drive_and_margin(config: dict[str, Any]) -> Any:
+    if "Plot!margin" not in config:
+        return "Plot!drive"
+    return {"direction": "column", "first": "Plot!drive", "second": "Plot!margin", "splitPercentage": 50}
 
 
 def _plot(title: str, paths: Iterable[dict[str, Any]], **extra: Any) -> dict[str, Any]:
@@ -274,6 +283,11 @@ def build_layout(case: Any) -> dict[str, Any]:
             "expansion": "all",
         },
     }
+    if clear is not None and "/twin/risk/impact" in {t.name for t in contract.TOPICS}:
+        config["Plot!margin"] = _plot(
+            "clearance left per section (m): the impact monitor's margin; 0 = contact",
+            [_named_path("/twin/risk/impact", f"{s}/margin_m", n, case=case) for s, _ in clear.items()],
+        )
     for plane in contract.PLANES:
         limits = []
         if clear is not None:
@@ -304,7 +318,12 @@ def build_layout(case: Any) -> dict[str, Any]:
                 },
                 "second": {
                     "direction": "column",
-                    "first": {"direction": "row", "first": "Plot!freq", "second": "Plot!drive", "splitPercentage": 50},
+                    "first": {
+                        "direction": "row",
+                        "first": "Plot!freq",
+                        "second": _drive_and_margin(config),
+                        "splitPercentage": 50,
+                    },
                     "second": {
                         "direction": "row",
                         "first": "DiagnosticSummary!diag",

@@ -187,7 +187,8 @@ def _published() -> dict[str, Any]:
         out = Path(tmp) / "sim"
         with contextlib.redirect_stdout(io.StringIO()):
             assert main(["simulate", str(default_case_path()), "--out", str(out), "--duration", "1.2", "--quiet"]) == 0
-        wanted = ("/twin/rope/envelope", "/twin/rope/frequencies", "/building/sway/estimate", "/drive/state")
+        wanted = ("/twin/rope/envelope", "/twin/rope/frequencies", "/building/sway/estimate", "/drive/state",
+                  "/twin/risk/impact")  # fmt: skip
         with BagReader(out) as reader:
             last = {msg.topic: msg for msg in reader.messages(list(wanted))}
         return {t: cdr.deserialize(msg.data, msg.type_name) for t, msg in last.items()}
@@ -230,6 +231,8 @@ def test_layout_names_only_contract_topics_and_fields() -> None:
         cfg = layout["configById"][f"Plot!env_{plane}"]
         assert cfg["maxYValue"] == max(getattr(c, f"{plane}_m") for _, c in case.installation.clearances.items())
     assert layout["configById"]["3D!ropes"]["followTf"] in ("hoistway", "building")
+    margins = [p["label"] for p in layout["configById"]["Plot!margin"]["paths"]]
+    assert margins == [f"{s}/margin_m" for s, _ in case.installation.clearances.items()]
 
 
 def test_rviz_config_names_contract_topics_and_frames() -> None:
