@@ -9,7 +9,7 @@ import pytest
 
 from liftsim_ros import contract
 from liftsim_ros.io import messages as m
-from liftsim_ros.nodes.drive_profile import DrivePlanner
+from liftsim_ros.physics.drive_planner import DrivePlanner
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip, TripSequence
 from liftsim_ros.physics.twin_core import PlanProfile
 

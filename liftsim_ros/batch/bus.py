@@ -36,8 +36,9 @@ Handler = Callable[[int, Any], list[Out]]
 class MonitorOptions:
     """Which monitors run in a batch run, and their parameters (a node's ROS parameter names).
 
-    ``sway_operation`` runs the controller prototype deciding and reporting; its speed-limit and
-    park commands are written to the bag but do not act on the batch run's pre-planned drive.
+    ``sway_operation`` runs the controller prototype; in :func:`~liftsim_ros.batch.runner.simulate` its
+    speed limits and park commands replan the drive (resim replays the recorded drive: there they are
+    only recorded).
     """
 
     resonance: bool = True
@@ -91,6 +92,10 @@ class MonitorBus:
 
     def _on(self, topic: str, handler: Handler) -> None:
         self._handlers.setdefault(topic, []).append(handler)
+
+    def subscribe(self, topic: str, handler: Handler) -> None:
+        """Another listener (the runner's drive): ``handler(t_ns, msg)`` returns the messages to publish."""
+        self._on(topic, handler)
 
     @property
     def periods_ns(self) -> list[int]:

@@ -54,6 +54,7 @@ from liftsim_ros.outputs.twin import (
     run_forecast,
 )
 from liftsim_ros.physics.config import LiftCase
+from liftsim_ros.physics.drive_planner import DrivePlanner
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip, Stationary, TripSequence
 from liftsim_ros.physics.ride_quality import format_table
 from liftsim_ros.physics.sway import HarmonicSway, SampledSway, StochasticSway, SwaySource
@@ -337,6 +338,30 @@ def _input_status(name: str, values: dict[str, object]) -> Any:
     return m.diagnostic_status(name, m.OK, "running", values)
 
 
+class _BatchDrive:
+    """The drive_profile node's planning in a batch run: the case's plan, replanned (and re-sent on
+    /drive/plan, forecast by the twin) on a speed limit or a target from the sway operation prototype."""
+
+    def __init__(self, case: LiftCase, plan: Plan, twin: BatchTwin):
+        d = case.scenario.drive
+        self.planner = DrivePlanner.of_plan(plan, DriveLimits(d.v_max_m_s, d.a_max_m_s2, d.j_max_m_s3),
+                                            case.scenario.trip.dwell_s)  # fmt: skip
+        self.plan: Plan = plan
+        self.twin = twin
+        self.plans = 1
+
+    def replan(self, t_ns: int, speed_limit_m_s: float | None = None, target_m: float | None = None) -> list[Any]:
+        t_s = t_ns / m.NS_PER_S
+        if speed_limit_m_s is not None:
+            self.plan = self.planner.speed_limit(t_s, float(speed_limit_m_s))
+        if target_m is not None:
+            self.plan = self.planner.go(t_s, float(target_m))
+        self.plans += 1
+        msg = m.plan_msg(m.PlanKnots.of(self.plan))
+        self.twin.on_plan(m.plan_from_msg(msg))
+        return [("/drive/plan", t_ns, msg)]
+
+
 def simulate(
     case: LiftCase,
     opts: BatchOptions,
@@ -354,6 +379,10 @@ def simulate(
     twin = BatchTwin(case, sway, PlanProfile(knots.t_s, knots.pos_m, knots.vel_m_s, knots.acc_m_s2), opts)
     bus = MonitorBus(case, emit, opts.monitors)
     emit = bus.publish
+    drive = _BatchDrive(case, plan, twin)
+    if opts.monitors.sway_operation:  # its speed limits and park commands replan the drive, as drive_profile does
+        bus.subscribe("/drive/speed_limit", lambda t_ns, msg: drive.replan(t_ns, speed_limit_m_s=msg.data))
+        bus.subscribe("/drive/command", lambda t_ns, msg: drive.replan(t_ns, target_m=msg.data))
     estimator = SwayEstimator(window_s=60.0) if isinstance(sway, StochasticSway) else None
     p_fast, p_sway = opts.period_ns(opts.rate_hz), opts.period_ns(opts.sway_rate_hz)
     p_est, p_diag = opts.period_ns(opts.estimate_rate_hz), opts.period_ns(opts.diagnostics_rate_hz)
@@ -390,15 +419,16 @@ def simulate(
                     emit("/drive/plan", t_ns, plan_msg)
                     twin.on_plan(m.plan_from_msg(plan_msg))
                     plan_sent = True
-                emit("/drive/state", t_ns, m.drive_state_msg(t_ns, plan.sample(t)))
+                emit("/drive/state", t_ns, m.drive_state_msg(t_ns, drive.plan.sample(t)))
                 twin.tick(t_ns, emit)
             if t_ns % p_diag == 0:
                 emit("/diagnostics", t_ns, m.diagnostics_msg(t_ns, [twin.status(t_ns, newest_sway_s)]))
                 sway_values = {"source": case.scenario.sway.kind, "published": published_sway, "accepted": 0,
                                "rejected": 0, "last_reject": "-", "state": "RUNNING"}  # fmt: skip
-                pos, vel, _, _ = plan.sample(t)
-                drive_values = {"mode": "plan", "plans": 1, "rejected": 0, "last_reject": "-", "height_m": pos,
-                                "velocity_m_s": vel, "v_limit_m_s": case.scenario.drive.v_max_m_s}  # fmt: skip
+                pos, vel, _, _ = drive.plan.sample(t)
+                drive_values = {"mode": "plan", "plans": drive.plans, "rejected": 0, "last_reject": "-",
+                                "height_m": pos, "velocity_m_s": vel,
+                                "v_limit_m_s": drive.planner.limits.v_max_m_s}  # fmt: skip
                 for name, values in (("liftsim/building_sway", sway_values), ("liftsim/drive_profile", drive_values)):
                     emit("/diagnostics", t_ns, m.diagnostics_msg(t_ns, [_input_status(name, values)]))
             bus.tick(t_ns)
@@ -408,7 +438,7 @@ def simulate(
         t_ns = m.s_to_ns(twin.core.t_s)
         emit("/diagnostics", t_ns, m.diagnostics_msg(t_ns, [twin.status(t_ns, newest_sway_s)]))
         raise
-    crossings = plan_crossings(plan, twin.core.analyser, sway.dominant_freq_hz) if plan.phases else []
+    crossings = plan_crossings(drive.plan, twin.core.analyser, sway.dominant_freq_hz) if drive.plan.phases else []
     return BatchSummary(
         label,
         0.0,
