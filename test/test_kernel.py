@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 
 from liftsim_ros.physics import kernel_steps as ks
-from liftsim_ros.physics.builders import build_lift
-from liftsim_ros.physics.config import load_lift_case
+from liftsim_ros.physics.builders import build_lift, build_rig
+from liftsim_ros.physics.config import load_case, load_lift_case
 from liftsim_ros.physics.kernel import CompiledModel
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
 from liftsim_ros.physics.modal_stepper import ModalStepper, _generalized_eigh
+from liftsim_ros.physics.model import CV_REFRESH_REL_LENGTH
 from liftsim_ros.physics.stepper import MidpointStepper
 from liftsim_ros.physics.sway import CubicModeShape, HarmonicSway
 
@@ -83,6 +84,47 @@ def test_compiled_model_equals_reference(variant, nonlinear):
                 slack_seen |= bool(np.any(e < model.strain_floor(fr)))
     if nonlinear and model.n_vert:  # (without vertical DOFs the lateral slopes only ever stretch a rope)
         assert slack_seen, "no random state slackened a rope: the clipped branch went untested"
+
+
+def test_compiled_rig_equals_reference():
+    """The Ch. 3 rig (one section, its end mass on a frame spring to the ground): rhs and Jacobian."""
+    case = load_case(ROOT / "config" / "rig.yaml")
+    model, inputs = build_rig(case, HarmonicSway(0.02, 0.4, 0.01, 0.4))
+    cm = CompiledModel(model)
+    rng = np.random.default_rng(7)
+    for t in (0.2, 3.3):
+        x = rng.normal(size=2 * model.n_dof) * 0.05
+        fr = inputs.frame(t)
+        M, _, _, _, b0 = cm.matrices(fr)
+        mats, bnd = model.matrices(fr)
+        _close(M, mats.M, "rig M")
+        _close(cm.rhs(t, x, inputs), model.rhs(t, x, inputs), "rig rhs")
+        q = x[: model.n_dof]
+        _close(cm.nonlinear_jacobian(fr, q, b0), model.nonlinear_jacobian(fr, model.extended(q, bnd)), "rig J")
+
+
+def test_vertical_damping_refresh_criterion():
+    """The vertical modal damping is reused until a section length moves by CV_REFRESH_REL_LENGTH: just
+    before the refresh it is within half of that of the exact one (both kernels), and over a trip it is
+    recomputed less often than the matrices are assembled (measured: 447 of 1180 at 20 Hz)."""
+    model, inputs = _build("1to1_thesis", True)
+    cm = CompiledModel(model)
+    vb = model.vert_base
+    worst, refreshes, assemblies = 0.0, 0, 0
+    for t in np.arange(1.0, 60.0, 0.05):
+        fr = inputs.frame(float(t))
+        before = cm.cv_state[1]
+        C = cm.matrices(fr)[1][vb:, vb:]
+        assemblies += 1
+        refreshes += int(cm.cv_state[1] > before)
+        fresh = CompiledModel(model)
+        C_exact = fresh.matrices(fr)[1][vb:, vb:]
+        worst = max(worst, float(np.max(np.abs(C - C_exact)) / np.max(np.abs(C_exact))))
+        model.reset_damping_cache()
+        np.testing.assert_allclose(model.matrices(fr)[0].C[vb:, vb:], C_exact, rtol=1e-12, atol=1e-9)
+    print(f"vertical damping: worst stale {worst:.2e}, {refreshes} refreshes in {assemblies} assemblies")
+    assert 0.0 < worst <= 0.5 * CV_REFRESH_REL_LENGTH * 1.05
+    assert refreshes < assemblies / 2  # (the shortest section sets the rate: a 5 m rope moves 0.5 % in 6 mm)
 
 
 def test_jacobi_update_equals_full_decomposition():

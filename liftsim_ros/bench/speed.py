@@ -282,3 +282,31 @@ def run_speed_bench(
 ) -> list[SpeedResult]:
     case = load_lift_case(config)
     return [run_speed_case(case, n, log, scipy_methods=scipy_methods) for n in modes]
+
+
+def forecast_timing(config: str, kernels: tuple[str, ...] = ("numba", "numpy")) -> dict[str, float]:
+    """Wall seconds of one whole-trip forecast (:func:`~liftsim_ros.physics.twin_core.forecast_trip`: the
+    236 m trip at the case's drive limits plus 5 s, the thesis sway, 0.1 s output steps) per kernel."""
+    import os
+
+    from liftsim_ros.physics.twin_core import forecast_trip
+
+    case = load_lift_case(config)
+    drive = case.scenario.drive
+    trip = SCurveTrip.plan(
+        0.0, case.installation.geometry.travel_m, DriveLimits(drive.v_max_m_s, drive.a_max_m_s2, drive.j_max_m_s3)
+    )
+    sway = HarmonicSway(0.90, 0.30, 0.35, 0.25)
+    out: dict[str, float] = {"forecast_sim_s": round(trip.t_end_s + 5.0, 1)}
+    old = os.environ.get("LIFTSIM_KERNEL")
+    try:
+        for kernel in kernels:
+            os.environ["LIFTSIM_KERNEL"] = kernel
+            res = forecast_trip(case, sway, trip, 0.0, trip.t_end_s + 5.0, None, None, 21, True)
+            out[f"forecast_wall_s_{kernel}"] = round(res.wall_s, 3)
+    finally:
+        if old is None:
+            os.environ.pop("LIFTSIM_KERNEL", None)
+        else:
+            os.environ["LIFTSIM_KERNEL"] = old
+    return out

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
 import sys
 from typing import Any
 
@@ -43,6 +44,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="messages per second for the recorder bench (10000)")
     p.add_argument("--low-latency", action="store_true",
                    help="realtime: envelopes at 100 Hz and monitors publishing on every input")
+    p.add_argument("--load", action="store_true",
+                   help="realtime: keep one core busy with another process during the run (and the forecast timing)")
     p.add_argument("--scipy", default="RK45,DOP853,LSODA,BDF",
                    help="speed: scipy integrators driving the compiled rhs at equal error ('' for none)")
     p.add_argument("--scenarios", type=bounded_int(1, 4096), default=64,
@@ -82,9 +85,22 @@ def run(args: argparse.Namespace) -> int:
         res = run_recorder_bench(args.rate or 10_000, args.duration or 10.0, log=log)
         _print_dict("recorder", res, args.json)
     if "realtime" in args.what:
+        from liftsim_ros.bench.speed import forecast_timing
         from liftsim_ros.commands.bench_realtime import run_realtime_bench
+        from liftsim_ros.physics.stepper import warm_up_once
 
-        res = run_realtime_bench(args.duration or 60.0, progress=log, low_latency=args.low_latency)
+        log(f"compiled kernel ready in {warm_up_once():.2f} s")
+        busy = _busy_process() if args.load else None
+        try:
+            res = run_realtime_bench(args.duration or 60.0, progress=log, low_latency=args.low_latency)
+            res["load"] = "one busy process (a spinning Python loop) on one core" if busy else "none added"
+            res["load_avg_1min_end"] = round(os.getloadavg()[0], 2)
+            log("whole-trip forecast timing ...")
+            res.update(forecast_timing(config))
+        finally:
+            if busy is not None:
+                busy.kill()
+                busy.wait()
         _print_dict("realtime", res, args.json)
     if "bridge" in args.what:
         from liftsim_ros.bridge.bench import run_bridge_bench
@@ -109,6 +125,11 @@ def run(args: argparse.Namespace) -> int:
         res = run_soak_bench(args.duration or 600.0, args.config, progress=log)
         _print_dict("soak", res, args.json)
     return 0
+
+
+def _busy_process() -> subprocess.Popen[bytes]:
+    """Another process that keeps one core busy (ended by the caller, by its own handle)."""
+    return subprocess.Popen([sys.executable, "-c", "while True:\n    pass"])
 
 
 def _print_speed(results: list[Any]) -> None:

@@ -105,8 +105,9 @@ Array = NDArray[np.float64]
 PLANES: tuple[str, ...] = ("in_plane", "out_of_plane")
 END_BUILDING, END_GROUND, END_DOF = 0, 1, 2
 # the vertical modal damping is recomputed when any section length has moved by this fraction since the last
-# computation (its frequencies go as L^-1/2, so the damping is then off by at most half of it)
-CV_REFRESH_REL_LENGTH = 1e-3
+# computation: the rope stiffnesses go as 1/L and the modal frequencies at most as L^-1/2, so the damping matrix
+# is then off by at most about half of it (0.25 %; test_kernel checks the bound)
+CV_REFRESH_REL_LENGTH = 5e-3
 
 
 class MSlot(IntEnum):
