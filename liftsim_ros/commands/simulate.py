@@ -76,8 +76,8 @@ def add_monitor_arguments(p: argparse.ArgumentParser) -> None:
                    help="do not run the resonance, impact and ride-quality monitors "
                    "(no /twin/risk/*, /twin/ride_quality)")
     p.add_argument("--sway-operation", action="store_true",
-                   help="also run the sway_operation controller prototype (its decisions go into the bag; they do "
-                   "not replan the batch run's drive)")  # fmt: skip
+                   help="also run the sway_operation controller prototype: its speed limits and park commands "
+                   "replan the drive (resim: recorded only, the recorded drive is replayed)")  # fmt: skip
 
 
 def monitor_options(args: argparse.Namespace) -> MonitorOptions:
