@@ -3,7 +3,7 @@
 A monitor reduces what it watches to one scalar per item (a relative detuning,
 a clearance margin fraction) and feeds it, with the time, to a
 :class:`HysteresisLevel`. The level is one of :data:`OK`, :data:`WARN`,
-:data:`ERROR` (the integers 0, 1, 2 published on ``/twin/risk``; nodes map
+:data:`ERROR` (the integers 0, 1, 2 published on ``/twin/risk/*``; nodes map
 them to ``DiagnosticStatus`` constants).
 
 Rules (``higher_is_worse=True``; with ``False`` every comparison is mirrored):
