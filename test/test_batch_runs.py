@@ -72,6 +72,9 @@ def test_simulate_summary(sim_bag: tuple[Path, Path, str]) -> None:
     assert "resonance crossings passed" in text
     for sec in contract.SECTIONS:
         assert sec in text
+    # default rates: the monitors ran and the 256 Hz car vibration gives the ISO 18738-1 table of the trip
+    assert "reached WARN or ERROR" in text
+    assert "ISO 18738-1 ride quality" in text and "car vibration at 256 Hz" in text
 
 
 def test_bag_has_every_graph_topic_with_contract_types_and_sim_stamps(sim_bag: tuple[Path, Path, str]) -> None:
