@@ -74,9 +74,11 @@ from liftsim_ros.io import messages as m
 from liftsim_ros.nodes.ros_env import StatusReporter, declare, spin_node, topic_qos
 
 #: default egress: the twin's outputs, its risk topics (every contract topic under /twin/risk), inputs
-TWIN_TOPICS = ["/twin/rope/envelope", "/twin/rope/frequencies", "/twin/car/imu", "/twin/forecast"] + [
-    t.name for t in contract.TOPICS if t.name == "/twin/risk" or t.name.startswith("/twin/risk/")
-] + ["/diagnostics", "/building/sway/displacement", "/drive/state", "/drive/plan"]
+TWIN_TOPICS = (
+    ["/twin/rope/envelope", "/twin/rope/frequencies", "/twin/car/imu", "/twin/forecast"]
+    + [t.name for t in contract.TOPICS if t.name == "/twin/risk" or t.name.startswith("/twin/risk/")]
+    + ["/diagnostics", "/building/sway/displacement", "/drive/state", "/drive/plan"]
+)
 _SA, _TLS = Parameter.Type.STRING_ARRAY, ("root_ca_certificate", "listen_certificate", "listen_private_key",
                                           "connect_certificate", "connect_private_key")  # fmt: skip
 DEFAULTS: dict[str, Any] = {
