@@ -22,7 +22,8 @@ from liftsim_ros.io.cdr import deserialize
 pytestmark = pytest.mark.slow
 
 GRAPH = ("/clock", "/building/sway/state", "/drive/plan", "/drive/state", "/twin/rope/modal_state",
-         "/twin/rope/envelope", "/twin/car/imu", "/twin/risk", "/diagnostics")  # fmt: skip
+         "/twin/rope/envelope", "/twin/car/imu", "/twin/risk/impact", "/twin/risk/resonance",
+         "/diagnostics")  # fmt: skip
 
 
 def test_short_demo_records_both_runs_and_compares(tmp_path: Path) -> None:
