@@ -17,3 +17,6 @@ recorder:
                                   # recorder loses at most this much (0.0: only full chunks)
     discovery_period_s: 1.0       # poll the graph for new topics this often
     diagnostics_period_s: 1.0     # drop counts and write lag on /diagnostics this often
+    tf: true                      # also write /tf_static and /tf computed from /drive/state and
+                                  # /building/sway/state (tf2_msgs is not on DDS here; see README, Frames)
+    case: ""                      # lift YAML the frames' heights come from ("" = embedded thesis high-rise)

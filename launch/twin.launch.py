@@ -70,7 +70,7 @@ def generate_launch_description():
             ),
             Node(
                 package=PACKAGE, executable="foxglove_view", name="foxglove_view", output="screen",
-                parameters=[{"case": case}, common],
+                parameters=[_params("foxglove_view.yaml"), {"case": case}, common],
                 condition=IfCondition(LaunchConfiguration("foxglove")),
             ),
         ]
