@@ -23,7 +23,6 @@ state describes). Nothing here imports rclpy's executor.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -446,13 +445,6 @@ class RampedSway:
         return out
 
 
-def timed(fn: Callable[[], list[Out]]) -> tuple[list[Out], float]:
-    """(fn(), its wall time in s)."""
-    wall0 = time.perf_counter()
-    out = fn()
-    return out, time.perf_counter() - wall0
-
-
 __all__ = [
     "TWIN_TOPICS",
     "CoupledTable",
@@ -469,5 +461,4 @@ __all__ = [
     "forecast_job",
     "forecast_sway",
     "run_forecast",
-    "timed",
 ]
