@@ -13,7 +13,7 @@ building_sway:
     ramp_s: 0.0                  # C2 ramp-in of the harmonic sway (0: none)
     record_s: 600.0              # stochastic: record length (periodic beyond)
     # live: /building/sway/accel (sensor_msgs/Imu, m/s^2)
-    sensor_rate_hz: 50.0         # nominal sensor rate (double-integration filter design)
+    sensor_rate_hz: 50.0         # the double integrator's rate: samples at any rate (1 Hz..10 kHz) are resampled onto it
     highpass_hz: 0.05            # drift-removal cut-off, well below the building frequency
     max_abs_m_s2: 5.0            # |a| above this is rejected ("magnitude")
     max_gap_s: 0.5               # a longer gap restarts the stream ("gap")
