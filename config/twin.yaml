@@ -21,5 +21,7 @@ twin:
     max_sway_acc_m_s2: 50.0
     restart: true                # after a solver failure re-initialise (last good state, else rest) once input is fresh
     restart_after_s: 1.0         # ... at the earliest this long after the failure
+    max_advance_per_tick_s: 0.25 # wall time: one tick integrates at most this much (never holds the executor)
+    resync_after_s: 2.0          # wall time: further behind, restart at the clock from the current state (WARN)
     forecast: true               # forecast every new /drive/plan (spawned worker process)
     estimate_wait_s: 3.0         # hold the first forecast this long for building_sway's first estimate
