@@ -55,6 +55,8 @@ def jacobi_update(A: Array, U0: Array, tol: float, max_sweeps: int) -> tuple[Arr
         scale += B[i, i] * B[i, i]
     scale = np.sqrt(scale)
     sweeps = -1
+    # rotations on entries below this cannot matter: together they are under the tolerance
+    skip = tol * scale / n
     for sweep in range(max_sweeps + 1):
         off = 0.0
         for i in range(n):
@@ -68,7 +70,7 @@ def jacobi_update(A: Array, U0: Array, tol: float, max_sweeps: int) -> tuple[Arr
         for p in range(n - 1):
             for q in range(p + 1, n):
                 bpq = B[p, q]
-                if abs(bpq) <= 1e-300:
+                if abs(bpq) <= skip:
                     continue
                 theta = (B[q, q] - B[p, p]) / (2.0 * bpq)
                 t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + np.sqrt(theta * theta + 1.0))

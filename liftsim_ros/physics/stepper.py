@@ -141,8 +141,8 @@ KERNELS: tuple[str, ...] = ("numpy", "numba")
 
 
 def default_kernel() -> str:
-    """The step kernel used when none is given: ``$LIFTSIM_KERNEL`` if set, else 'numpy'."""
-    name = os.environ.get("LIFTSIM_KERNEL", "numpy")
+    """The step kernel used when none is given: ``$LIFTSIM_KERNEL`` if set, else 'numba' (compiled)."""
+    name = os.environ.get("LIFTSIM_KERNEL", "numba")
     if name not in KERNELS:
         raise ValueError(f"LIFTSIM_KERNEL = {name!r}: must be one of {', '.join(KERNELS)}")
     return name
