@@ -116,6 +116,10 @@ def run(args: argparse.Namespace) -> int:
     print("\n".join(sway_statement(case, scale)))
     if args.no_sway:
         print("  (--no-sway: the building is at rest, a control run)")
+    from liftsim_ros.physics.stepper import default_kernel, warm_up_once
+
+    if default_kernel() == "numba":  # compile (or load from the disk cache) before the graph starts
+        print(f"physics kernels compiled or loaded in {warm_up_once():.1f} s", flush=True)
     results = []
     for k, (label, sub, control) in enumerate(runs):
         res = run_graph(
