@@ -59,7 +59,12 @@ policies:
     params: {required_margin_m: 0.05, speeds_m_s: [4.0, 2.0], tail_s: 10.0,
              parked_horizon_s: 60.0, parked_check_s: 120.0, recheck_s: 60.0}
     grid: {amplitude_factor: [1.0, 1.5]}
-quick:                        # --quick: 3 storms x 4 policies, 10 min each, the storm compressed to it
+  - name: forecast_detuned    # the same, but a short parked margin sends the car to the best of the
+    policy: forecast          # floors farthest in frequency from every rope resonance (forecast-checked)
+    params: {required_margin_m: 0.05, speeds_m_s: [4.0, 2.0], tail_s: 10.0, amplitude_factor: 1.5,
+             parked_horizon_s: 60.0, parked_check_s: 120.0, recheck_s: 60.0,
+             park_choice: detuned, max_park_candidates: 3}
+quick:                        # --quick: 3 storms x 5 policies, 10 min each, the storm compressed to it
   duration_s: 600.0
   storms: [gale_020, storm_020, vortex_030]
-  policies: [none, threshold, sway_operation, "forecast[amplitude_factor=1.5]"]
+  policies: [none, threshold, sway_operation, "forecast[amplitude_factor=1.5]", forecast_detuned]

@@ -31,8 +31,11 @@ Policies (``make_policy(name, ...)``):
   margin or is no worse than the best trip, else it runs the trip at the speed with the
   largest predicted margin (leaving a resonant floor beats sitting on it). While the
   car is idle it forecasts staying put for ``parked_horizon_s`` every ``parked_check_s``;
-  if that margin is short it forecasts moving to the nearest floors not on a resonance
-  crossing and parks at the first that keeps the margin.
+  if that margin is short it forecasts moving to other floors not on a resonance crossing:
+  with ``park_choice: nearest`` the ``max_park_candidates`` nearest, parking at the first
+  that keeps the margin; with ``park_choice: detuned`` the ``max_park_candidates`` floors
+  farthest (in frequency) from every primary and parametric rope condition, parking at the
+  one with the largest forecast margin if that beats staying, even when none keeps it.
 
 External controllers use :mod:`liftsim_ros.study.gym_api` instead.
 """
@@ -220,6 +223,21 @@ class _AvoidFloors:
                     risky += [h for h, _ in _crossings_of(self.heights, 2.0 * curve, f)]
         return [fl for fl in self.floors if any(abs(fl - h) <= self.band_m for h in risky)]
 
+    def detuning(self, freq_hz: tuple[float, float]) -> dict[float, float]:
+        """Per floor, the smallest relative distance of a primary (f_n) or parametric (2 f_n)
+        rope condition from the sway frequency, min over planes, sections and modes."""
+        out = {}
+        for fl in self.floors:
+            at = np.array([[[np.interp(fl, self.heights, self.table[:, p, i, k]) for k in range(self.table.shape[3])]
+                            for i in range(self.table.shape[2])] for p in range(2)])  # fmt: skip
+            d = math.inf
+            for p in range(2):
+                f = float(freq_hz[p])
+                if math.isfinite(f) and f > 0:
+                    d = min(d, float(np.min(np.abs(at[p] - f))) / f, float(np.min(np.abs(2.0 * at[p] - f))) / f)
+            out[fl] = d
+        return out
+
 
 class SwayOperationPolicy(Policy):
     """The prototype controller (:class:`~liftsim_ros.monitors.sway_operation.SwayOperation`) as a policy."""
@@ -296,6 +314,7 @@ class ForecastSettings:
     max_park_candidates: int = 2
     floor_band_m: float = 5.0
     calm_amplitude_m: float = 0.005
+    park_choice: str = "nearest"
 
     def validated(self) -> ForecastSettings:
         for n in ("required_margin_m", "amplitude_factor", "tail_s", "parked_horizon_s", "parked_check_s", "recheck_s",
@@ -305,6 +324,8 @@ class ForecastSettings:
                 raise ConfigError(f"forecast.{n}", v, "must be a finite number >= 0")
         if not self.speeds_m_s or any(not (math.isfinite(v) and v > 0) for v in self.speeds_m_s):
             raise ConfigError("forecast.speeds_m_s", list(self.speeds_m_s), "must be a non-empty list of speeds > 0")
+        if self.park_choice not in ("nearest", "detuned"):
+            raise ConfigError("forecast.park_choice", self.park_choice, "must be nearest or detuned")
         if not isinstance(self.max_park_candidates, int) or self.max_park_candidates < 0:
             raise ConfigError("forecast.max_park_candidates", self.max_park_candidates, "must be an integer >= 0")
         return self
@@ -409,8 +430,10 @@ class ForecastPolicy(Policy):
         cands = [
             f for f in self.ctx.floors_m if abs(f - obs.car_pos_m) > 0.05 and not any(abs(f - a) < 1e-6 for a in avoid)
         ]
-        cands.sort(key=lambda f: abs(f - obs.car_pos_m))
         lim = self.ctx.limits
+        if self.s.park_choice == "detuned":
+            return self._park_detuned(obs, sway, cands, here, t1)
+        cands.sort(key=lambda f: abs(f - obs.car_pos_m))
         for f in cands[: self.s.max_park_candidates]:
             trip = SCurveTrip.plan(obs.car_pos_m, f, lim, obs.t_s)
             if self._forecast_margin(obs, trip, t1 + trip.duration_s, sway) >= self.s.required_margin_m:
@@ -420,6 +443,26 @@ class ForecastPolicy(Policy):
                     "normal", v, f, f"parked margin {here:.3f} m at {obs.car_pos_m:.0f} m: moving to {f:.0f} m"
                 )
         return Command("normal", v, self._park, f"parked margin {here:.3f} m; no better floor found")
+
+    def _park_detuned(self, obs: Observation, sway: HarmonicSway, cands: list[float], here: float,
+                      t1: float) -> Command:  # fmt: skip
+        """Rank the floors by their distance from every rope resonance (the frequency table),
+        forecast moving to the best ``max_park_candidates`` and go to the one with the largest
+        margin if it beats staying (even when no floor keeps ``required_margin_m``)."""
+        v = self.ctx.limits.v_max_m_s
+        det = self._avoid.detuning((sway.freq_v_hz, sway.freq_w_hz))
+        ranked = sorted(cands, key=lambda f: (-det[f], abs(f - obs.car_pos_m)))
+        best, best_m = None, here
+        for f in ranked[: self.s.max_park_candidates]:
+            trip = SCurveTrip.plan(obs.car_pos_m, f, self.ctx.limits, obs.t_s)
+            m = self._forecast_margin(obs, trip, t1 + trip.duration_s, sway)
+            if m > best_m:
+                best, best_m = f, m
+        if best is None:
+            return Command("normal", v, self._park, f"parked margin {here:.3f} m; no better floor found")
+        self._park = best
+        self.moves += 1
+        return Command("normal", v, best, f"parked margin {here:.3f} m: moving to {best:.0f} m ({best_m:.3f} m)")
 
     def stats(self) -> dict[str, float]:
         return {
