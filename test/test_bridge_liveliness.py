@@ -78,8 +78,19 @@ def test_latched_topic_served_to_a_late_get_and_an_advanced_subscriber() -> None
             assert wait_until(lambda: len(history) >= 2, 10.0)
             assert [h[4] for h in history[:2]] == [1, 2]
             sub.undeclare()
-            tokens = [str(r.ok.key_expr) for r in late.liveliness().get("@/*/@ros2_lv/**", timeout=2.0) if r.ok]
-            assert any(t.startswith(f"@/{bridge.session.zid()}/@ros2_lv/MP/buildings§a") for t in tokens), tokens
+            sub_key = bridge.liveliness.announce("MS", f"{NS}/drive/command", "std_msgs/msg/Float64", RouteQos())
+            tokens: list[str] = []
+
+            def lv() -> None:
+                tokens[:] = [str(r.ok.key_expr) for r in late.liveliness().get("@/*/@ros2_lv/**", timeout=2.0) if r.ok]
+
+            assert wait_until(lambda: sub_key in tokens, 10.0, 0.2, lv), tokens
+            routes = {parse_route_token(t).kind: parse_route_token(t) for t in tokens if "/M" in t}
+            assert routes["MP"].key == key and routes["MP"].qos.durability == "transient_local"
+            assert (routes["MS"].key, routes["MS"].type_name) == (f"{NS}/drive/command", "std_msgs/msg/Float64")
+            assert f"@/{bridge.session.zid()}/@ros2_lv" in tokens
+            bridge.liveliness.close()  # undeclared tokens disappear for the late joiner too
+            assert wait_until(lambda: not tokens, 10.0, 0.2, lv), tokens
             assert bridge.egress.json_key_for("/drive/plan") == f"json/{key}"
             assert not key.endswith("/json")
         finally:
