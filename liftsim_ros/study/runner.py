@@ -196,7 +196,11 @@ def _safe(s: str) -> str:
 
 
 def spec_hash(body: Mapping[str, Any]) -> str:
+    """What makes a case the same case: every input, the lift case by its parsed content (a
+    comment edited in the case file does not invalidate finished cases)."""
     keep = {k: v for k, v in body.items() if k not in ("hash", "base_dir", "case_source")}
+    if "case_yaml" in keep:
+        keep["case_yaml"] = yaml.safe_load(str(keep["case_yaml"]))
     return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
