@@ -150,6 +150,7 @@ def lift_params(case: LiftCase, guides_on: bool, shaft: ShaftGeometry | None = N
         else:
             junctions.append(())
     zeta = np.array([[r.lateral_damping_ratio for r in ropes]] * 2)
+    visc = np.array([r.viscous_damping_n_s_m2 for r in ropes])
     extra = n_sec - 4
     return ModelParams(
         n_modes=opts.n_modes,
@@ -170,6 +171,7 @@ def lift_params(case: LiftCase, guides_on: bool, shaft: ShaftGeometry | None = N
         building_height_m=inst.building.height_m,
         slack_clip=opts.slack == "clip",
         strain_group=side.copy() if extra else None,
+        lateral_viscous_damping_n_s_m2=visc if np.any(visc > 0.0) else None,
     )
 
 

@@ -216,6 +216,9 @@ class RopeSet:
     mass_per_length_kg_m: float
     axial_stiffness_one_rope_n: float
     lateral_damping_ratio: float
+    # optional viscous damping of one rope on its absolute lateral velocity (building-fixed frame,
+    # chord included), N·s/m per metre of rope: a constant c instead of / besides the modal ratio
+    viscous_damping_n_s_m2: float = 0.0
 
     @property
     def axial_stiffness_set_n(self) -> float:
@@ -420,8 +423,9 @@ def _rope_set(sec: _Section) -> RopeSet:
     ea = sec.num("axial_stiffness_n", gt=0.0, plausible=_plausible("axial_stiffness_n"))
     basis = sec.choice("axial_stiffness_of", ("one_rope", "rope_set"))
     zeta = sec.num("lateral_damping_ratio", 0.01, ge=0.0, lt=1.0)
+    visc = sec.num("viscous_damping_n_s_m2", 0.0, ge=0.0, le=1.0e4)
     sec.done()
-    return RopeSet(count, mass, ea / count if basis == "rope_set" else ea, zeta)
+    return RopeSet(count, mass, ea / count if basis == "rope_set" else ea, zeta, visc)
 
 
 def _harmonic(sec: _Section) -> Harmonic:

@@ -213,6 +213,10 @@ class ModelParams:
     # equal ids form a group; its first section (the lead) carries the sling's end coefficients, axial
     # length and series stiffness, the others only add their slope stretching and feel the tension
     strain_group: NDArray[np.int64] | None = None
+    # optional viscous rope damping on the absolute lateral velocity V_t|z (building-fixed frame, chord
+    # included), N·s/m per metre of one rope, shape (n_sections,); None: only the modal damping
+    # (docs/model.md §10). Projected: c n L (P0 q̇ + (ż_top/L) D0 q − (L̇/L) D1 q) on every section's basis
+    lateral_viscous_damping_n_s_m2: Array | None = None
 
     @property
     def n_sections(self) -> int:
@@ -510,6 +514,17 @@ class RopeCarModel:
         self._grad_cols = flat
 
     # ------------------------------------------------------------------
+    def _viscous_damping(self, fr: InputFrame, c_n_s_m2: Array) -> tuple[Array, Array]:
+        """Extended C and K parts, ``(n_dof, n_ext)``, of the viscous damping c V_t|z on every rope."""
+        n, ne = self.n_dof, self.n_ext
+        cl = c_n_s_m2 * self.params.n_ropes * fr.length_m
+        cv = (cl @ self._GM).reshape(n, ne)  # same pattern as the mass: c n L P0
+        kk = np.zeros((self.params.n_sections, len(CSlot)))
+        kk[:, CSlot.CORIOLIS_C0] = cl * fr.z_top_rate_m_s / fr.length_m  # D0: the top end's motion
+        kk[:, CSlot.CORIOLIS_C1] = -cl * fr.length_rate_m_s / fr.length_m  # D1: the stretching basis
+        kv = (kk.reshape(-1) @ self._GC).reshape(n, ne)
+        return cv, kv
+
     def lateral_damping_per_mode(self, fr: InputFrame) -> Array:
         """Modal rope damping per unit ζ and mode number, N·s/m, ``(n_sections,)``: referred to each
         section's own first mode (:mod:`.damping`, docs/model.md "Damping")."""
@@ -570,6 +585,12 @@ class RopeCarModel:
         Ke = (ck @ self._GK).reshape(n, ne)
         bnd = self.boundary_motion(fr)
         F = -(Me[:, n:] @ bnd[:, 2] + Ce[:, n:] @ bnd[:, 1] + Ke[:, n:] @ bnd[:, 0])
+        cvisc = self.params.lateral_viscous_damping_n_s_m2
+        if cvisc is not None:  # c (U_t + (ż_top/L − s L̇/L) U_s) projected, with its boundary columns
+            Cv, Kv = self._viscous_damping(fr, cvisc)
+            F -= Cv[:, n:] @ bnd[:, 1] + Kv[:, n:] @ bnd[:, 0]
+            Ce = Ce + Cv
+            Ke = Ke + Kv
         M = Me[:, :n] + self._M0
         C = Ce[:, :n] + self._C0
         K = Ke[:, :n] + self._K0

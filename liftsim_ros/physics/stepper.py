@@ -175,9 +175,15 @@ class StepperBase:
     ):
         if not dt_s > 0.0:
             raise ValueError(f"dt_s = {dt_s!r}: must be > 0")
+        explicit = kernel is not None
         kernel = default_kernel() if kernel is None else kernel
         if kernel not in KERNELS:
             raise ValueError(f"kernel = {kernel!r}: must be one of {', '.join(KERNELS)}")
+        if kernel == "numba" and model.params.lateral_viscous_damping_n_s_m2 is not None:
+            # the compiled kernel does not carry the viscous rope damping (docs/model.md §10) yet
+            if explicit:
+                raise ValueError("kernel = 'numba': the compiled kernel has no viscous rope damping; use 'numpy'")
+            kernel = "numpy"
         n = model.n_dof
         self.model = model
         self.inputs = inputs
