@@ -65,3 +65,20 @@ def test_stiff_speed_loop_gets_through_and_agrees_with_midpoint():
     print(f"modal stepper {modal.stats}; car body |modal - midpoint| {worst:.3e} m of {scale:.3e} m")
     assert scale > 1e-3
     assert worst < 0.02 * scale
+
+
+def test_cost_budget_of_a_trip():
+    """Cost budget (counts, never time) of the speed bench's trip at N = 2 on the compiled kernel:
+    236 m at 4 m/s, thesis sway, nonlinear, vertical masses, 62.2 s. Measured: 906 steps, 22 rejected,
+    9461 force evaluations, one full eigen-decomposition (the rest warm-started Jacobi updates)."""
+    from liftsim_ros.bench.speed import _build
+
+    model, inputs, t_end = _build(load_lift_case(ROOT / "config" / "highrise.yaml"), 2)
+    st = ModalStepper(model, inputs, kernel="numba")
+    st.advance_to(t_end)
+    s = st.stats
+    print(f"trip cost: {s}")
+    assert s.steps <= 1000
+    assert s.rejected <= 45
+    assert s.force_evaluations <= 10_500
+    assert s.eigen_full <= 5 and s.eigen_updates >= s.steps
