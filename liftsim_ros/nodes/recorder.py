@@ -343,6 +343,8 @@ class Recorder(Node):
 
         def tf_offer(topic: str, data: bytes, log_ns: int, pub_ns: int, seq: int = 0) -> bool:
             ok = offer(topic, data, log_ns, pub_ns, seq)
+            if "/tf" in self._topic_subs or "/tf_static" in self._topic_subs:
+                return ok  # a real tf2 publisher is on the graph (full ROS install): record its TF only
             with lock:
                 items = tracker.feed(topic, data)
             for tf_topic, tf_data in items:
