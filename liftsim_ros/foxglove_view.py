@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from liftsim_ros import contract
+from liftsim_ros.errors import ConfigError
 from liftsim_ros.tf import TOPIC_TF_STATIC, FrameGeometry, TfTracker
 
 DEFAULT_HOST = "127.0.0.1"
@@ -74,9 +75,14 @@ class FoxgloveView:
 
         for t in contract_topics():  # advertise everything now: a layout finds its topics at once
             self._channel(t.name, t.type)
-        self._server = foxglove.start_server(
-            name="liftsim_ros", host=host, port=port, context=self._ctx, server_listener=Listener()
-        )
+        try:
+            self._server = foxglove.start_server(
+                name="liftsim_ros", host=host, port=port, context=self._ctx, server_listener=Listener()
+            )
+        except RuntimeError as exc:  # FoxgloveError: e.g. "Failed to bind port: Address already in use"
+            for ch in self._channels.values():
+                ch.close()
+            raise ConfigError("foxglove port", f"{host}:{port}", f"a free TCP address to serve on ({exc})") from None
         self.host = host
         self.port = int(self._server.port)
 

@@ -141,6 +141,18 @@ def test_node_serves_contract_topics_and_a_client_decodes_them() -> None:
     assert decoded["/tf_static"].transforms[0].child_frame_id == "hoistway"
 
 
+def test_a_taken_port_is_a_clear_error() -> None:
+    from liftsim_ros.errors import ConfigError
+    from liftsim_ros.foxglove_view import FoxgloveView
+
+    first = FoxgloveView(None, port=0)
+    try:
+        with pytest.raises(ConfigError, match=f"127.0.0.1:{first.port}.*free TCP address"):
+            FoxgloveView(None, port=first.port)
+    finally:
+        first.close()
+
+
 # -- the layout -------------------------------------------------------------------------------
 
 
