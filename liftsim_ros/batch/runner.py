@@ -51,6 +51,7 @@ from liftsim_ros.outputs.twin import (
     TwinOutputSettings,
     advance_and_tick,
     forecast_job,
+    plan_profile,
     run_forecast,
 )
 from liftsim_ros.physics.config import LiftCase
@@ -243,14 +244,7 @@ class BatchTwin:
 
     def on_plan(self, knots: m.PlanKnots) -> PlanProfile:
         """A new /drive/plan: drive the core with its exact profile; forecast it (if enabled)."""
-        travel = self.case.installation.geometry.travel_m
-        if np.any(knots.pos_m < -1e-6) or np.any(knots.pos_m > travel + 1e-6):
-            raise ConfigError(
-                "/drive/plan.positions",
-                float(np.max(knots.pos_m)),
-                f"car outside the shaft: heights must be in [0, {travel}] m",
-            )
-        plan = PlanProfile(knots.t_s, knots.pos_m, knots.vel_m_s, knots.acc_m_s2)
+        plan = plan_profile(self.case, knots)
         self.core.set_profile(plan)
         self.health.plans += 1
         if self.opts.forecast and not self.error:

@@ -82,6 +82,7 @@ from liftsim_ros.outputs.twin import (
     advance_and_tick,
     estimate_moved,
     forecast_job,
+    plan_profile,
     run_forecast,
 )
 from liftsim_ros.physics.kinematics import Stationary
@@ -257,15 +258,11 @@ class TwinNode(Node):
             self._drop(f"plan_{bad}")
             return
         try:
-            k = m.plan_from_msg(msg, self.epoch_ns)
-            travel = self.case.installation.geometry.travel_m
-            if np.any(k.pos_m < -1e-6) or np.any(k.pos_m > travel + 1e-6):
-                raise ValueError(f"/drive/plan: heights outside [0, {travel}] m")
+            self.profile = plan_profile(self.case, m.plan_from_msg(msg, self.epoch_ns))
         except ValueError as exc:
             self._drop("plan_rejected")
             self.get_logger().warning(str(exc))
             return
-        self.profile = PlanProfile(k.t_s, k.pos_m, k.vel_m_s, k.acc_m_s2)
         if not self.have_plan:  # plans from now on (latched): the /drive/state fallback is not needed
             self.destroy_subscription(self._state_sub)
         self.have_plan = True

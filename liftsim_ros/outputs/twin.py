@@ -29,7 +29,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from liftsim_ros.errors import NonFiniteStateError, SimulationError
+from liftsim_ros.errors import ConfigError, NonFiniteStateError, SimulationError
 from liftsim_ros.io import messages as m
 from liftsim_ros.levels import ERROR, OK, STALE, WARN
 from liftsim_ros.physics.config import LiftCase
@@ -398,6 +398,15 @@ def _forecast(job: ForecastJob, method: str) -> ForecastResult:
 # ---------------------------------------------------------------------------
 
 
+def plan_profile(case: LiftCase, knots: m.PlanKnots) -> PlanProfile:
+    """The drive profile of a /drive/plan; ConfigError (a ValueError) if it takes the car outside the shaft."""
+    travel = case.installation.geometry.travel_m
+    if np.any(knots.pos_m < -1e-6) or np.any(knots.pos_m > travel + 1e-6):
+        worst = float(knots.pos_m[np.argmax(np.abs(knots.pos_m - 0.5 * travel))])
+        raise ConfigError("/drive/plan.positions", worst, f"car outside the shaft: heights must be in [0, {travel}] m")
+    return PlanProfile(knots.t_s, knots.pos_m, knots.vel_m_s, knots.acc_m_s2)
+
+
 class StateHold:
     """Fallback drive profile from /drive/state: the last state, extrapolated ≤ 0.1 s at constant acceleration."""
 
@@ -460,5 +469,6 @@ __all__ = [
     "estimate_moved",
     "forecast_job",
     "forecast_sway",
+    "plan_profile",
     "run_forecast",
 ]
