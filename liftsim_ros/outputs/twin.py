@@ -142,6 +142,9 @@ class TwinHealth:
             "plans": self.plans, "forecasts": self.forecasts, "dropped_inputs": self.dropped_inputs,
             "mode": self.mode,
         }  # fmt: skip
+        balance = getattr(st, "balance", None)  # the modal stepper's growth sentinel (physics/energy_balance.py)
+        if balance is not None:
+            values.update({f"energy_balance_{k}": v for k, v in balance.summary().items()})
         if self.forecast_error:
             values["forecast_error"] = self.forecast_error
         if self.forecast_wall_s is not None:
@@ -160,6 +163,10 @@ class TwinHealth:
         out: list[tuple[int, str]] = []
         if sway_age_s > self.sway_timeout_s + delay_s:
             out.append((WARN, "sway input stale: holding the last sample"))
+        balance = getattr(core.stepper, "balance", None)
+        if balance is not None and not balance.ok:
+            out.append((WARN, f"energy balance: {balance.flagged} steps grew more than the inputs explain "
+                              f"(worst {balance.worst_ratio:.3g}x the allowance)"))  # fmt: skip
         for more in self.extra_checks:
             out += [c for c in more() if c[0] != OK]
         return out
