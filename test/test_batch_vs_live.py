@@ -84,7 +84,22 @@ def _topics(path: Path) -> set[str]:
 def test_batch_and_live_bags_have_the_same_topics(bags: tuple[Path, Path]) -> None:
     batch, live = bags
     assert _topics(batch) == _topics(live) - LIVE_ONLY
-    assert {"/twin/risk/resonance", "/twin/risk/impact", "/twin/car/vibration"} <= _topics(batch)
+    # the monitors ran in both, and the trip's ISO 18738-1 figures came out of the 256 Hz car vibration
+    assert {"/twin/risk/resonance", "/twin/risk/impact", "/twin/car/vibration", "/twin/ride_quality"} <= _topics(batch)
+
+
+def test_ride_quality_from_the_car_vibration_in_both(bags: tuple[Path, Path]) -> None:
+    from liftsim_ros.batch.bagio import read_topic
+    from liftsim_ros.io import messages as m
+
+    rates = []
+    for path in bags:
+        with BagReader(path) as r:
+            figs = [m.named_values(msg) for _, msg in read_topic(r, "/twin/ride_quality")]
+        assert len(figs) == 1, path
+        rates.append(figs[0]["input_rate_hz"])
+        assert math.isfinite(figs[0]["max_acceleration_m_s2"])
+    assert rates[0] == pytest.approx(256.0, rel=1e-6) and rates[1] == pytest.approx(256.0, rel=1e-3)
 
 
 def _episodes(path: Path) -> list[tuple[str, int, float, float]]:
