@@ -230,4 +230,12 @@ class SwayOperation:
         return Decision(speed, park, self.mode, "; ".join(reasons))
 
 
-__all__ = ["RISK_PARSERS", "Decision", "RiskSummary", "SwayOperation", "SwayOperationSettings", "parse_impact_risk", "parse_resonance_risk"]
+__all__ = [
+    "RISK_PARSERS",
+    "Decision",
+    "RiskSummary",
+    "SwayOperation",
+    "SwayOperationSettings",
+    "parse_impact_risk",
+    "parse_resonance_risk",
+]
