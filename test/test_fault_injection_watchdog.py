@@ -8,6 +8,7 @@ Wall-time graphs of drive_profile alone (cheap: no model); the watchdog is check
 from __future__ import annotations
 
 import argparse
+import itertools
 import threading
 import time
 
@@ -83,3 +84,40 @@ def test_liftsim_run_exits_1_with_the_reason(monkeypatch, capsys):
     assert time.monotonic() - t0 < 50.0  # it did not wait for --duration
     err = capsys.readouterr().err
     assert "cannot recover" in err and "executor thread died" in err
+
+
+@pytest.mark.slow
+def test_overloaded_twin_resyncs_instead_of_holding_the_executor():
+    """Wall time: a twin whose integration is starved (each advance takes 0.4 s of wall time) falls more
+    than resync_after_s behind; it restarts at the clock from its state (counted, WARN), never holds the
+    executor for the whole backlog, and its output stamps keep increasing."""
+    from ros_fixtures import Probe
+
+    from liftsim_ros.io import messages as m
+
+    gr = Graph(("building_sway", "drive_profile", "twin"), domain_id=domain_id(__name__) + 1,
+               params={"twin": {"forecast": False}})  # fmt: skip
+    gr.start()
+    try:
+        probe = gr.add_node(Probe(gr.context, ["/twin/car/imu"]))
+        twin = gr["twin"]
+        assert _until(lambda: twin.core is not None and probe.count("/twin/car/imu") > 20, 60.0)
+        core = twin.core
+        real = core.advance_to
+
+        def starved(t_s: float) -> None:
+            time.sleep(0.4)
+            real(t_s)
+
+        resyncs, skipped = twin.resyncs, twin.skipped_backlog_s  # (a loaded machine may resync at start-up)
+        core.advance_to = starved
+        assert _until(lambda: twin.resyncs > resyncs, 30.0)
+        assert twin.core is not core and twin.skipped_backlog_s - skipped > 2.0
+        level, message, values = twin.status.current()
+        assert level >= 1 and "overloaded" in message and values["resyncs"] == twin.resyncs
+        n = probe.count("/twin/car/imu")
+        assert _until(lambda: probe.count("/twin/car/imu") > n + 20, 30.0)  # serving again
+        stamps = [m.time_to_ns(x.header.stamp) for x in probe.get("/twin/car/imu")]
+        assert all(b > a for a, b in itertools.pairwise(stamps))
+    finally:
+        gr.shutdown()
