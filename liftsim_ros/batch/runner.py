@@ -285,16 +285,7 @@ def case_sway(case: LiftCase, opts: BatchOptions, duration_s: float) -> Harmonic
     """The building_sway node's synthetic source for the case ('none' is a zero harmonic)."""
     spec = case.scenario.sway
     if spec.kind == "stochastic":
-        return StochasticSway(
-            spec.in_plane.freq_hz,
-            spec.out_of_plane.freq_hz,
-            spec.damping_ratio,
-            spec.rms_in_plane_m,
-            spec.rms_out_of_plane_m,
-            spec.seed,
-            max(opts.stochastic_record_s, duration_s),
-            spectrum=spec.spectrum,
-        )
+        return StochasticSway.of_spec(spec, max(opts.stochastic_record_s, duration_s))
     return HarmonicSway(
         spec.in_plane.amplitude_m, spec.in_plane.freq_hz, spec.out_of_plane.amplitude_m, spec.out_of_plane.freq_hz
     )

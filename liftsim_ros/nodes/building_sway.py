@@ -104,16 +104,7 @@ class BuildingSwayNode(Node):
                 ramp_s=float(p["ramp_s"]),
             )
         elif self.source == "stochastic":
-            self.synth = StochasticSway(
-                spec.in_plane.freq_hz,
-                spec.out_of_plane.freq_hz,
-                spec.damping_ratio,
-                spec.rms_in_plane_m,
-                spec.rms_out_of_plane_m,
-                spec.seed,
-                float(p["record_s"]),
-                spectrum=spec.spectrum,
-            )
+            self.synth = StochasticSway.of_spec(spec, float(p["record_s"]))
         else:
             self.synth = None
         limit = float(p["max_abs_m_s2"] if self.source == "live" else p["max_displacement_m"])

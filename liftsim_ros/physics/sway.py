@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol, TypeVar
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -373,6 +373,13 @@ class StochasticSway:
             coeffs[d] = _quintic_coeffs(y, yd, ydd, dt, periodic=True)
         self._coef = coeffs
         self._pmat = np.zeros((6, 3))
+
+    @classmethod
+    def of_spec(cls, spec: Any, record_s: float) -> StochasticSway:
+        """The scenario's stochastic sway (``physics.config`` ``scenario.sway`` of kind ``stochastic``),
+        a record of ``record_s`` seconds: what the building_sway node and the batch runner synthesise."""
+        return cls(spec.in_plane.freq_hz, spec.out_of_plane.freq_hz, spec.damping_ratio, spec.rms_in_plane_m,
+                   spec.rms_out_of_plane_m, spec.seed, record_s, spectrum=spec.spectrum)  # fmt: skip
 
     @property
     def dominant_freq_hz(self) -> tuple[float, float]:
