@@ -130,21 +130,24 @@ def test_vertical_damping_refresh_criterion():
 def test_jacobi_update_equals_full_decomposition():
     """The modes of a step found from the previous step's by Jacobi rotations equal the full
     decomposition's: eigenvalues to 1e-12 relative, and the same invariant subspaces (the projector
-    onto each well-separated mode)."""
+    onto each well-separated mode). Matrices 20 ms apart (the car at full speed): most updates
+    converge in the three sweeps allowed; the rest fall back to the full decomposition, also equal."""
     model, inputs = _build("1to1_thesis", True, n_modes=4)
     cm = CompiledModel(model)
     n = model.n_dof
     q = np.random.default_rng(3).normal(size=n) * 0.05
     u_prev = None
-    for t in np.arange(2.0, 6.0, 0.1):
-        M, _, K, _, b0 = cm.matrices(inputs.frame(float(t)))
-        Kb = K - cm.nonlinear_jacobian(inputs.frame(float(t)), q, b0)
+    warm = 0
+    times = np.arange(8.0, 10.0, 0.02)
+    for t in times:
+        fr = inputs.frame(float(t))
+        M, _, K, _, b0 = cm.matrices(fr)
+        Kb = K - cm.nonlinear_jacobian(fr, q, b0)
         Kb = 0.5 * (Kb + Kb.T)
         lam_ref, phi_ref = _generalized_eigh(Kb, M)
         if u_prev is not None:
-            lam, phi, _, how = ks.generalized_eigh(Kb, M, u_prev, True, 1e-14, 6)
-            assert how >= 0, "the warm-started update did not converge: it fell back"
-            assert how <= 4
+            lam, phi, _, how = ks.generalized_eigh(Kb, M, u_prev, True, 1e-14, 3)
+            warm += how >= 0
             np.testing.assert_allclose(lam, lam_ref, rtol=1e-12, atol=1e-12 * lam_ref[-1])
             gaps = np.diff(lam_ref) / lam_ref[1:]
             for k in range(n):
@@ -153,7 +156,9 @@ def test_jacobi_update_equals_full_decomposition():
                 if min(lo, hi) > 1e-3:  # a well-separated mode: its M-orthogonal projector is unique
                     P, P_ref = np.outer(phi[:, k], phi[:, k]), np.outer(phi_ref[:, k], phi_ref[:, k])
                     np.testing.assert_allclose(P @ M, P_ref @ M, atol=1e-8)
-        _, _, u_prev, _ = ks.generalized_eigh(Kb, M, np.eye(n), False, 1e-14, 6)
+        _, _, u_prev, _ = ks.generalized_eigh(Kb, M, np.eye(n), False, 1e-14, 2)
+    print(f"{warm} of {times.size - 1} warm-started updates converged in <= 3 sweeps")
+    assert warm >= (times.size - 1) // 2
 
 
 def test_jacobi_falls_back_when_not_converged():

@@ -57,6 +57,14 @@ def jacobi_update(A: Array, U0: Array, tol: float, max_sweeps: int) -> tuple[Arr
     sweeps = -1
     # rotations on entries below this cannot matter: together they are under the tolerance
     skip = tol * scale / n
+    # Jacobi converges quadratically (off → off² per sweep, relative to the spectrum's scale): a start
+    # farther off than tol^(1/2^max_sweeps) will not make it, so do not try (the caller decomposes in full)
+    off0 = 0.0
+    for i in range(n):
+        for j in range(i + 1, n):
+            off0 += B[i, j] * B[i, j]
+    if np.sqrt(2.0 * off0) > scale * tol ** (1.0 / 2.0**max_sweeps):
+        return np.zeros(n), V, -1
     for sweep in range(max_sweeps + 1):
         off = 0.0
         for i in range(n):

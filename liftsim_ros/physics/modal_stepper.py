@@ -95,7 +95,9 @@ class ModalStepper(StepperBase):
     ``kernel``: 'numpy' (reference) or 'numba' (compiled, :mod:`.kernel_steps`). ``warm_modes``
     (compiled kernel): find each step's modes by Jacobi rotations from the previous step's
     (:func:`~liftsim_ros.physics.kernel_steps.jacobi_update`, to ``jacobi_tol`` in at most
-    ``jacobi_sweeps`` sweeps), falling back to the full decomposition when that does not converge.
+    ``jacobi_sweeps`` sweeps), falling back to the full decomposition when that does not converge or
+    the previous modes are too far off to converge in that many (the warm start pays only when the
+    operator changed little over the step: a sweep costs about 3 n³ scalar operations).
     """
 
     time_eps_s = 1e-9  # (summed sub-steps drift by ~1e-12 s)
@@ -116,7 +118,7 @@ class ModalStepper(StepperBase):
         kernel: str | None = None,
         warm_modes: bool = True,
         jacobi_tol: float = 1e-14,
-        jacobi_sweeps: int = 6,
+        jacobi_sweeps: int = 3,
         energy_check: str = "reject",
         energy_rtol_per_s: float = 1e-3,
         energy_atol_j: float = 1e-6,
