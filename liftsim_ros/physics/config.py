@@ -457,8 +457,13 @@ def _model(sec: _Section) -> ModelOptions:
     )
     if opts.vertical_model == "seed001" and opts.vertical_config is None:
         raise ConfigError(sec._name("vertical_config"), None, "is required when vertical_model is seed001", sec.source)
-    seed_only = ("vertical_drive", "speed_controller_bandwidth_hz", "speed_controller_kp_nm_s_per_m",
-                 "speed_controller_ki_nm_per_m", "vertical_safety_gear")
+    seed_only = (
+        "vertical_drive",
+        "speed_controller_bandwidth_hz",
+        "speed_controller_kp_nm_s_per_m",
+        "speed_controller_ki_nm_per_m",
+        "vertical_safety_gear",
+    )
     for key in seed_only:
         if opts.vertical_model != "seed001" and sec.has(key):
             raise ConfigError(sec._name(key), sec.raw(key, None), "needs vertical_model: seed001", sec.source)
@@ -478,6 +483,8 @@ def _vertical_config(sec: _Section) -> str | None:
         path = Path(sec.source).resolve().parent / path
     from liftsim_ros.physics.vertical_nroping import load_vertical_params
 
+    if not path.is_file():
+        raise ConfigError(sec._name("vertical_config"), raw, "cannot be read (no such file)", sec.source)
     try:
         load_vertical_params(path)
     except OSError as exc:
