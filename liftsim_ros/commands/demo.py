@@ -50,6 +50,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the case's sway amplitudes times this fraction, in [0, 1] (default 1: the design case)")
     p.add_argument("--no-control", action="store_true",
                    help="one run only, without sway_operation (no before/after comparison)")
+    p.add_argument("--sequential", action="store_true",
+                   help="the two runs one after the other in this process (default: side by side, one process each)")
     add_view_arguments(p, record=False)
 
 
@@ -120,22 +122,33 @@ def run(args: argparse.Namespace) -> int:
 
     if default_kernel() == "numba":  # compile (or load from the disk cache) before the graph starts
         print(f"physics kernels compiled or loaded in {warm_up_once():.1f} s", flush=True)
+    jobs: list[dict[str, Any]] = [
+        {
+            "bag": out / sub, "params": params, "control": control, "domain": (domain + k) % (DOMAIN_ID_MAX + 1),
+            "t_end_s": args.duration if args.duration is not None else nominal_s,
+            "until_trip_done": control and args.duration is None, "label": f"run {k + 1}/{len(runs)}",
+            "extra_nodes": tuple(view_nodes(args)), "case_path": case_path,
+        }
+        for k, (_, sub, control) in enumerate(runs)
+    ]  # fmt: skip
+    side_by_side = len(jobs) > 1 and not args.sequential and not view_nodes(args) and (os.cpu_count() or 1) >= 2
+    wall0 = time.monotonic()
+    if side_by_side:
+        print(f"the {len(jobs)} runs go side by side, one process each (--sequential: one after the other)")
+        done = run_side_by_side(jobs)
+    else:
+        done = [run_graph(**job) for job in jobs]
+    wall = time.monotonic() - wall0
     results = []
-    for k, (label, sub, control) in enumerate(runs):
-        res = run_graph(
-            out / sub, params, control, (domain + k) % (DOMAIN_ID_MAX + 1),
-            args.duration if args.duration is not None else nominal_s,
-            until_trip_done=control and args.duration is None, label=f"run {k + 1}/{len(runs)}",
-            extra_nodes=tuple(view_nodes(args)), case_path=case_path,
-        )  # fmt: skip
+    for k, ((label, sub, _), res) in enumerate(zip(runs, done, strict=True)):
         results.append((label, out / sub, res))
         print(
             f"run {k + 1}/{len(runs)} ({label}): {res.sim_s:.1f} s simulated in {res.wall_s:.1f} s wall "
             f"({res.sim_s / res.wall_s:.2f}x real time, graph set-up {res.setup_s:.1f} s)"
         )
     sim = sum(r.sim_s for _, _, r in results)
-    wall = sum(r.wall_s + r.setup_s for _, _, r in results)
-    print(f"demo: {sim:.1f} s simulated in {wall:.1f} s wall in all ({sim / wall:.2f}x real time)")
+    how = "side by side" if side_by_side else "one after the other"
+    print(f"demo: {sim:.1f} s simulated in {wall:.1f} s wall, runs {how} ({sim / wall:.2f}x real time overall)")
     found = [(label, bag, read_findings(bag)) for label, bag, _ in results]
     for k, (label, _, f) in enumerate(found):
         print(f"\n=== run {k + 1}: {label} ===")
@@ -164,6 +177,45 @@ class RunResult:
     setup_s: float  # creating the graph, finishing the bag
 
 
+def _child(queue: Any, job: dict[str, Any]) -> None:
+    """One run in a spawned process; the result (or the error) goes back through ``queue``."""
+    try:
+        queue.put((job["label"], run_graph(**job, bar_lines=True), ""))
+    except BaseException as exc:
+        queue.put((job["label"], None, f"{type(exc).__name__}: {exc}"))
+        raise
+
+
+def run_side_by_side(jobs: list[dict[str, Any]]) -> list[RunResult]:
+    """The runs at the same time, one spawned process each (their own DDS domains); results in order."""
+    import multiprocessing
+
+    from liftsim_ros.errors import LiftsimError
+
+    ctx = multiprocessing.get_context("spawn")  # rclpy and DDS threads: never fork
+    queue = ctx.Queue()
+    procs = [ctx.Process(target=_child, args=(queue, job), name=job["label"]) for job in jobs]
+    for proc in procs:
+        proc.start()
+    got: dict[str, RunResult] = {}
+    errors = []
+    try:
+        for _ in procs:
+            label, res, err = queue.get()
+            if res is None:
+                errors.append(f"{label}: {err}")
+            else:
+                got[label] = res
+    finally:
+        for proc in procs:
+            proc.join(timeout=30.0)
+            if proc.is_alive():
+                proc.terminate()
+    if errors:
+        raise LiftsimError("; ".join(errors))
+    return [got[job["label"]] for job in jobs]
+
+
 def run_graph(
     bag: Path,
     params: dict[str, dict[str, Any]],
@@ -174,6 +226,7 @@ def run_graph(
     label: str = "demo",
     extra_nodes: tuple[str, ...] = (),
     case_path: str = "",
+    bar_lines: bool = False,
 ) -> RunResult:
     """One lock-step run of the graph into ``bag``; with ``until_trip_done`` it goes on past ``t_end_s``
     until the drive's plan is over (+ the tail), at most ``MAX_STRETCH`` x ``t_end_s``."""
@@ -188,6 +241,8 @@ def run_graph(
     files = [str(cfg / f"{n}.yaml") for n in nodes if (cfg / f"{n}.yaml").is_file()]
     wall0 = time.monotonic()
     bar = ProgressBar(t_end_s, label=label)
+    if bar_lines:  # runs side by side share the terminal: a line per 10 %, no redrawing
+        bar.tty = False
     with Graph(
         nodes, use_sim_time=True, params={n: params[n] for n in nodes if n in params}, param_files=files,
         domain_id=domain, parameter_services=False, background=False,
