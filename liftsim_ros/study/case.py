@@ -218,8 +218,11 @@ class CaseSim:
         nxt = self.ctrl.next_stop(self.floor)
         if nxt is not None:
             self._go(nxt, service=True)
-        elif self.cmd.park_floor_m is not None and abs(self.cmd.park_floor_m - self.pos_m) > 0.05:
-            self._go(self._index(self.cmd.park_floor_m), service=False)
+        held_or_free = nxt is None or (self.held and self.state == "idle")
+        park = self.cmd.park_floor_m
+        if held_or_free and park is not None and abs(park - self.pos_m) > 0.05:
+            # no call to serve, or the policy holds the trip: go to the floor it chose
+            self._go(self._index(park), service=False)
 
     def _wants_here(self) -> bool:
         """Someone on board for this floor, or waiting here to go the car's way (or the car is free)."""
@@ -240,6 +243,9 @@ class CaseSim:
                 self._stop(board=self.cmd.mode != "parked")
             return
         v = self.cmd.speed_limit_m_s
+        if not service:  # a move the policy itself ordered (its parking floor): no second approval
+            self._start_trip(target, v, service)
+            return
         ok = self.policy.approve_trip(self.observation(), self.pos_m, self.floors[target], v)
         if ok is None:
             self.held = True
