@@ -154,16 +154,27 @@ class ContractBag:
 
 
 def frames_of_case_yaml(text: str, source: str | None = None) -> tf.FrameGeometry | None:
-    """The TF frame geometry of a lift case given as YAML text (None: not a lift case).
+    """The TF frame geometry of a lift case given as YAML text (None: not a lift case, e.g. a
+    ``liftsim simulate config/vertical_*.yaml`` bag of the standalone seed-001 model).
 
     ``source``: the case file the text came from, so its relative paths (``vertical_config``)
     resolve against that file's directory as when it was loaded.
     """
+    import warnings
+
     import yaml
 
+    from liftsim_ros.errors import ConfigError
     from liftsim_ros.physics.config import LiftCase, parse_case
 
-    case = parse_case(yaml.safe_load(text), source)
+    data = yaml.safe_load(text)
+    if not isinstance(data, dict) or data.get("kind") != "lift":
+        return None  # a seed-001 vertical-model config (no shaft frames) or a rig
+    try:
+        case = parse_case(data, source)
+    except ConfigError as exc:
+        warnings.warn(f"{source or 'case'}: no /tf in this bag, the stored case does not load ({exc})", stacklevel=2)
+        return None
     return tf.FrameGeometry.of(case) if isinstance(case, LiftCase) else None
 
 
