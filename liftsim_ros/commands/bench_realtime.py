@@ -136,9 +136,10 @@ def run_realtime_bench(
         th = threading.Thread(target=ex.spin, name="bench-probe", daemon=True)
         th.start()
         twin = g["twin"]
+        hs: Any = getattr(twin, "health", twin)  # the tick counters live in the twin's TwinHealth
         time.sleep(warmup_s)
-        missed0, ticks0, comp0 = twin.missed, twin.ticks, twin.compute_sum_s  # type: ignore[attr-defined]
-        twin.compute_max_s = 0.0  # type: ignore[attr-defined]
+        missed0, ticks0, comp0 = hs.missed, hs.ticks, hs.compute_sum_s
+        hs.compute_max_s = 0.0
         recording.set()
         t0 = time.monotonic()
         while time.monotonic() - t0 < duration_s:
@@ -147,10 +148,10 @@ def run_realtime_bench(
                 progress(f"realtime bench: {time.monotonic() - t0:5.1f} / {duration_s:.0f} s")
         recording.clear()
         wall = time.monotonic() - t0
-        missed, ticks = twin.missed - missed0, twin.ticks - ticks0  # type: ignore[attr-defined]
-        comp_mean = (twin.compute_sum_s - comp0) / max(ticks, 1)  # type: ignore[attr-defined]
-        comp_max = twin.compute_max_s  # type: ignore[attr-defined]
-        forecasts = twin.forecasts  # type: ignore[attr-defined]
+        missed, ticks = hs.missed - missed0, hs.ticks - ticks0
+        comp_mean = (hs.compute_sum_s - comp0) / max(ticks, 1)
+        comp_max = hs.compute_max_s
+        forecasts = hs.forecasts
         level, message, _ = twin.report()  # type: ignore[attr-defined]
         ex.shutdown(timeout_sec=5.0)
         th.join(timeout=5.0)
