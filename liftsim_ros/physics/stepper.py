@@ -141,8 +141,11 @@ KERNELS: tuple[str, ...] = ("numpy", "numba")
 
 
 def default_kernel() -> str:
-    """The step kernel used when none is given: ``$LIFTSIM_KERNEL`` if set, else 'numba' (compiled)."""
-    name = os.environ.get("LIFTSIM_KERNEL", "numba")
+    """The step kernel used when none is given: ``$LIFTSIM_KERNEL`` if set, else 'numba' (compiled) when
+    numba is installed, else 'numpy'."""
+    import importlib.util
+
+    name = os.environ.get("LIFTSIM_KERNEL") or ("numba" if importlib.util.find_spec("numba") else "numpy")
     if name not in KERNELS:
         raise ValueError(f"LIFTSIM_KERNEL = {name!r}: must be one of {', '.join(KERNELS)}")
     return name
