@@ -8,9 +8,10 @@
 # (exponent ~2 along-wind buffeting, 2.5-3.5 across-wind vortex response). The wind
 # history ramps from calm to the peak, holds, decays, with gusts. The building
 # frequencies below put the sway on the rope resonances at different car heights
-# (see `liftsim frequencies`): at 0.20 Hz the full-length suspension rope (car at the
-# lobby, f1 = 0.21 Hz) and the compensating ropes near 60 m and 175 m; at 0.30/0.25 Hz
-# the thesis crossings at 38-200 m; at 0.15 Hz the short-rope ends of the travel.
+# (see `liftsim frequencies`): at 0.20/0.18 Hz the compensating ropes near 70-90 m and
+# 140-165 m, with the full-length suspension rope (car at the lobby, f1 = 0.21 Hz) 5 %
+# off; at 0.30/0.25 Hz the thesis crossings at 33-203 m; at 0.15/0.14 Hz the
+# compensating ropes near 30 m and 205 m.
 kind: study
 name: highrise-storms
 case: highrise.yaml
