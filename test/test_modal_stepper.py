@@ -82,3 +82,18 @@ def test_cost_budget_of_a_trip():
     assert s.rejected <= 45
     assert s.force_evaluations <= 10_500
     assert s.eigen_full <= 5 and s.eigen_updates >= s.steps
+
+
+def test_midpoint_cost_budget():
+    """Cost budget of the live twin's stepper (implicit midpoint, 20 ms, compiled) over the first 20 s of
+    the speed trip at N = 2: one step per 20 ms, no halvings, 2-3 Newton iterations per step (measured:
+    1000 steps, 0 rejected, 2000 iterations)."""
+    from liftsim_ros.bench.speed import _build
+
+    model, inputs, _ = _build(load_lift_case(ROOT / "config" / "highrise.yaml"), 2)
+    st = MidpointStepper(model, inputs, kernel="numba")
+    st.advance_to(20.0)
+    s = st.stats
+    print(f"midpoint cost: {s}")
+    assert s.steps == 1000 and s.rejected == 0
+    assert s.iterations <= 3 * s.steps and s.force_evaluations == s.iterations

@@ -25,7 +25,8 @@ The real-time factor is simulated seconds per wall second on one core.
 
 Phase split of our run (seconds): ``frames`` (the inputs' kinematics, tensions and sway, Python),
 ``assembly`` and ``eigen`` (the compiled assembly and the warm-started modes, timed by replaying
-those compiled functions on the run's own matrices times the run's counts), ``collocation`` (the
+those compiled functions on frames along the trip times the run's counts; each replayed call also
+pays numba's dispatch from Python, ~15 µs, which the step itself does not), ``collocation`` (the
 rest of the compiled step: Jacobian, propagators, fixed-point sweeps, error and energy checks,
 tension check) and ``other`` (the stepper's Python around the kernel, dense output).
 """
@@ -171,6 +172,9 @@ def _phase_split(
     reps = 200
     times = np.linspace(1.0, 0.9 * t_end, reps)
     blocks = [frame_block(inputs.frame(float(t))) for t in times]
+    # untimed first calls: each dispatcher loads its compiled code from the cache on first use (~0.1 s)
+    m0 = assemble(cm.data, *blocks[0], cm.cv, cm.cv_len, cm.cv_state)
+    ks.generalized_eigh(0.5 * (m0[2] + m0[2].T), m0[0], np.eye(model.n_dof), True, 1e-14, 3)
     w = time.perf_counter()
     mats = [assemble(cm.data, fb, xi, ca, cm.cv, cm.cv_len, cm.cv_state) for fb, xi, ca in blocks]
     t_asm = (time.perf_counter() - w) / reps
@@ -179,7 +183,7 @@ def _phase_split(
     _, _, u, _ = ks.generalized_eigh(ks_list[0], mats[0][0], np.eye(n), False, 1e-14, 6)
     w = time.perf_counter()
     for k in range(1, reps):
-        _, _, u, _ = ks.generalized_eigh(ks_list[k], mats[k][0], u, True, 1e-14, 6)
+        _, _, u, _ = ks.generalized_eigh(ks_list[k], mats[k][0], u, True, 1e-14, 3)
     t_eig = (time.perf_counter() - w) / (reps - 1)
     assembly = t_asm * stats.assemblies
     eigen = t_eig * (stats.eigen_updates + stats.eigen_full)
