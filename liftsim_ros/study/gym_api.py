@@ -20,7 +20,8 @@ planner and judged by the twin); the controller replaces the policy. Each
   on, also applied to a running trip (replanned smoothly);
 - ``park_floor_m`` (float or None, ``/drive/command``): a floor height to take the car out of
   service at (it delivers the passengers on board, then goes there); None = in service;
-- ``hold`` (bool): do not start a new trip (the car waits at its floor).
+- ``hold`` (bool): do not start a new trip (the car waits at its floor; doors still open there
+  for passengers arriving or alighting).
 
 **Observations** (numpy arrays; the contract's observations):
 
