@@ -70,7 +70,7 @@ def test_stiff_speed_loop_gets_through_and_agrees_with_midpoint():
 def test_cost_budget_of_a_trip():
     """Cost budget (counts, never time) of the speed bench's trip at N = 2 on the compiled kernel:
     236 m at 4 m/s, thesis sway, nonlinear, vertical masses, 62.2 s. Measured: 906 steps, 22 rejected,
-    9461 force evaluations, one full eigen-decomposition (the rest warm-started Jacobi updates)."""
+    9461 force evaluations, one eigen-decomposition per attempted step."""
     from liftsim_ros.bench.speed import _build
 
     model, inputs, t_end = _build(load_lift_case(ROOT / "config" / "highrise.yaml"), 2)
@@ -81,7 +81,7 @@ def test_cost_budget_of_a_trip():
     assert s.steps <= 1000
     assert s.rejected <= 45
     assert s.force_evaluations <= 10_500
-    assert s.eigen_full <= 5 and s.eigen_updates >= s.steps
+    assert s.eigen_full + s.eigen_updates == s.steps + s.rejected  # one decomposition per attempted step
 
 
 def test_midpoint_cost_budget():

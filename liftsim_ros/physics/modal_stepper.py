@@ -93,7 +93,8 @@ class ModalStepper(StepperBase):
     """Same interface as :class:`~liftsim_ros.physics.stepper.MidpointStepper` (``advance_to``, ``q``, ``v``).
 
     ``kernel``: 'numpy' (reference) or 'numba' (compiled, :mod:`.kernel_steps`). ``warm_modes``
-    (compiled kernel): find each step's modes by Jacobi rotations from the previous step's
+    (compiled kernel; off by default: measured on the speed trip, LAPACK's full decomposition was as
+    fast at N = 4 and 1.7× faster at N = 8): find each step's modes by Jacobi rotations from the previous step's
     (:func:`~liftsim_ros.physics.kernel_steps.jacobi_update`, to ``jacobi_tol`` in at most
     ``jacobi_sweeps`` sweeps), falling back to the full decomposition when that does not converge or
     the previous modes are too far off to converge in that many (the warm start pays only when the
@@ -116,7 +117,7 @@ class ModalStepper(StepperBase):
         atol_m: float = 1e-3,
         rtol: float = 1e-2,
         kernel: str | None = None,
-        warm_modes: bool = True,
+        warm_modes: bool = False,
         jacobi_tol: float = 1e-14,
         jacobi_sweeps: int = 3,
         energy_check: str = "reject",
