@@ -181,9 +181,10 @@ def _phase_split(
     n = model.n_dof
     ks_list = [0.5 * (m[2] + m[2].T) for m in mats]
     _, _, u, _ = ks.generalized_eigh(ks_list[0], mats[0][0], np.eye(n), False, 1e-14, 6)
+    warm = stats.eigen_updates > stats.eigen_full  # replay the way the run found its modes
     w = time.perf_counter()
     for k in range(1, reps):
-        _, _, u, _ = ks.generalized_eigh(ks_list[k], mats[k][0], u, True, 1e-14, 3)
+        _, _, u, _ = ks.generalized_eigh(ks_list[k], mats[k][0], u, warm, 1e-14, 3)
     t_eig = (time.perf_counter() - w) / (reps - 1)
     assembly = t_asm * stats.assemblies
     eigen = t_eig * (stats.eigen_updates + stats.eigen_full)
