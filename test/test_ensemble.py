@@ -26,6 +26,7 @@ def test_random_scenarios_in_range_and_reproducible():
         random_scenarios(3, amp_m=(0.5, 0.1))
 
 
+@pytest.mark.slow
 def test_ensemble_on_two_processes_equals_single_runs():
     """Three scenarios (N = 2) on 2 worker processes: every trajectory equal to the same scenario run on
     its own in this process, and different scenarios give different trajectories."""
