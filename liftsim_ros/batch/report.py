@@ -598,6 +598,10 @@ def make_report(bag: str | Path, out_dir: str | Path, clearances: Any = None) ->
         rep.lines += [""] + ([format_table(rq)] if rq is not None else [f"ride quality: {note}"])
     else:
         rep.lines.append("no /twin/car/imu recorded: no ride-quality plot")
+    if monitor_names:
+        from liftsim_ros.batch.findings import read_findings
+
+        rep.lines += ["", read_findings(bag).text()]  # the monitors' episodes in words, verdict first
     rep.lines += ["", "plots:"] + [f"  {p}" for p in rep.files]
     return rep
 
