@@ -174,7 +174,7 @@ def test_validator_rejects_with_reasons_and_counts() -> None:
     assert r.code == "stamp_type"
     assert v.counts == {
         "ok": 3, "stamp_type": 1, "backwards": 1, "duplicate": 1, "nan": 1, "inf": 1,
-        "magnitude": 1, "gap": 1,
+        "magnitude": 1, "gap": 1, "future": 0, "nanosec_range": 0, "sec_range": 0,
     }
     assert v.rejected == 7
 
