@@ -8,9 +8,10 @@ Waits are bounded polls (a publish repeated until it is seen); nothing asserts o
 - zenoh-bridge-ros2dds interop: a plain session joining late finds the bridge's liveliness
   tokens and gets the latched /twin/forecast and /drive/plan with ``get()``;
 - ingress: gateway JSON samples of a 0.3 Hz sway (50 Hz sample stamps, sent up to 0.1 s
-  before their stamps) drive building_sway (source: live); its displacement equals the integrator
-  run offline on the same samples; malformed, NaN and oversized samples are counted on
-  /diagnostics and the bridge keeps going;
+  before their stamps) drive building_sway (source: live); its displacement, on the integrator's
+  grid, equals its resampler + integrator run offline on the same samples; malformed, NaN,
+  oversized, future-stamped and out-of-bounds samples are counted per reason on /diagnostics,
+  never reach ROS, and the bridge keeps going;
 - fleet: two twins (own ROS domains, params from config/fleet/) as clients of a router
   opened from config/fleet/zenohd.json5; each twin's data only under its keys; the router
   restarts on the same port and the same nodes resume.
@@ -40,7 +41,7 @@ from liftsim_ros.bridge.loopback import free_tcp_port, tcp_endpoint, wait_until
 from liftsim_ros.errors import ConfigError
 from liftsim_ros.io import cdr
 from liftsim_ros.io import messages as m
-from liftsim_ros.monitors.sway_estimate import AccelToDisplacement
+from liftsim_ros.monitors.sway_estimate import AccelToDisplacement, Resampler
 from liftsim_ros.nodes import ros_env
 from liftsim_ros.nodes import zenoh_bridge as zb
 from liftsim_ros.nodes.graph import Graph, make_node
@@ -49,6 +50,7 @@ CONFIG = Path(__file__).resolve().parent.parent / "config"
 NS = "buildings/a/lifts/1"
 STATUS = "liftsim/zenoh_bridge"
 WAIT_S = 10.0
+T_NS = 20_000_000  # building_sway's integrator grid (sensor_rate_hz 50 Hz), ns
 
 
 def domain(k: int) -> int:
@@ -238,13 +240,22 @@ def test_accel_ingress_drives_live_building_sway(peer_graph: tuple[Graph, Probe,
         return [d for d in map(m.sway_displacement_from_msg, probe.get("/building/sway/displacement"))
                 if d[0] >= t0_ns]  # fmt: skip
 
-    assert g.wait_for(lambda: len(displacements()) >= n, WAIT_S), (len(displacements()), bridge.report())
+    # building_sway puts every input on its integrator's grid (Resampler at sensor_rate_hz = 50 Hz, period T)
+    # and stamps each displacement with its grid time g = k*T: g is emitted once its box [g - T, g] lies
+    # within the samples' span (the dense path waits for the first sample at or after g), so the stamps
+    # are exactly the multiples of T in [t0 + T, t_last]: n - 1 of them if t0 is on the grid, else n - 2
+    grid = list(range(-(-(t0_ns + T_NS) // T_NS) * T_NS, stamps[-1] + 1, T_NS))
+    assert len(grid) == n - 1 - (t0_ns % T_NS != 0)
+    assert g.wait_for(lambda: len(displacements()) >= len(grid), WAIT_S), (len(displacements()), bridge.report())
     got = displacements()
-    assert [t for t, _ in got] == stamps
-    oracle = AccelToDisplacement(50.0, 0.05)  # building_sway's defaults
-    for (t, d), s in zip(got, samples, strict=True):
-        want = oracle.update(t, s.accel_m_s2[0], s.accel_m_s2[1])
-        assert d == pytest.approx(want, abs=1e-12)
+    assert [t for t, _ in got] == grid
+    # building_sway's pipeline (defaults) run offline on the same samples
+    resampler, oracle = Resampler(50.0), AccelToDisplacement(50.0, 0.05)
+    want = [(gt, oracle.update(gt, ax, ay)) for s in samples
+            for gt, ax, ay in resampler.push(s.stamp_ns, s.accel_m_s2[0], s.accel_m_s2[1])]  # fmt: skip
+    assert [t for t, _ in want] == grid
+    for (_, d), (_, w_d) in zip(got, want, strict=True):
+        assert d == pytest.approx(w_d, abs=1e-12)
     peak = max(abs(d[0]) for _, d in got[-100:])
     assert 0.05 < peak < 0.4  # the sway, after the start-up transient (the filter leads and settles slowly)
 
@@ -262,26 +273,39 @@ def test_bad_samples_are_counted_and_the_bridge_keeps_going(peer_graph: tuple[Gr
     stamp = time.time_ns() + 150_000_000
     nan = b'{"stamp_ns": %d, "frame_id": "roof_accel", "accel_m_s2": [NaN, 0.0, 9.81], "seq": 1}' % stamp
     oversized = accel_to_json(ImuSample(stamp, "roof_accel", (0.0, 0.0, 9.81), 1)) + b" " * 600
+    future = ImuSample(time.time_ns() + 5_000_000_000, "roof_accel", (0.01, 0.0, 9.81), 1)  # 5 s > 0.25 s ahead
+    absurd = accel_to_json(ImuSample(stamp, "roof_accel", (1e3, 0.0, 9.81), 1))  # |a| > accel.max_abs 50 m/s²
     before = len(statuses(probe))
-    for bad in (b'{"stamp_ns": 1, "frame_id": ', nan, oversized):
+    for bad in (b'{"stamp_ns": 1, "frame_id": ', nan, oversized, accel_to_json(future), absurd):
         raw.put(key, bad)
     want = {
         "ingress_rejected_malformed_json": "1",
         "ingress_rejected_non_finite": "1",
         "ingress_rejected_oversized": "1",
+        "ingress_rejected_future": "1",
+        "ingress_rejected_out_of_bounds": "1",
+        "ingress_rejected_total": "5",
     }
 
     def warned() -> bool:
         return any(m.level_of(s) == m.WARN and values(s).items() >= want.items() for s in statuses(probe)[before:])
 
     assert g.wait_for(warned, WAIT_S), [values(s) for s in statuses(probe)[-2:]]
-    # still bridging: good samples reach ROS and building_sway (which rejects the first one
-    # after the pause as a gap and restarts its stream there, so the second is published)
-    good = [ImuSample(stamp + i * 20_000_000, "roof_accel", (0.01, 0.0, 9.81), 2 + i) for i in range(3)]
+    # still bridging: good samples reach ROS and building_sway. After the previous test building_sway
+    # went stale and rejects the first one after the pause as a gap (its stream restarts there); the
+    # resampler then emits the first grid time whose box [g - T, g] starts at or after good[1]'s stamp
+    # once a sample at or after it has arrived (good[3] at the latest)
+    good = [ImuSample(stamp + i * T_NS, "roof_accel", (0.01, 0.0, 9.81), 2 + i) for i in range(4)]
     for s in good:
         raw.put(key, accel_to_json(s))
+    first_grid = -(-(good[1].stamp_ns + T_NS) // T_NS) * T_NS
+    assert first_grid <= good[3].stamp_ns
     assert g.wait_for(lambda: {s.stamp_ns for s in good} <= stamps_of(probe.get("/building/sway/accel")), WAIT_S)
-    assert g.wait_for(lambda: good[1].stamp_ns in stamps_of(probe.get("/building/sway/displacement")), WAIT_S)
+    assert g.wait_for(lambda: first_grid in stamps_of(probe.get("/building/sway/displacement")), WAIT_S)
+    # the rejected samples never reached ROS: building_sway saw no future stamp and no absurd value
+    assert not {future.stamp_ns} & stamps_of(probe.get("/building/sway/accel"))
+    sway = probe.statuses("liftsim/building_sway")
+    assert sway and values(sway[-1]).items() >= {"rejected_future": "0", "rejected_magnitude": "0"}.items()
     # and the level returns to OK once no new rejection arrives
     assert g.wait_for(lambda: m.level_of(statuses(probe)[-1]) == m.OK, WAIT_S)
 
