@@ -291,6 +291,29 @@ def axial_stiffness(d: KernelData, fb: Array) -> Array:
 
 
 @_jit
+def jacobi_rotate(B: Array, V: Array, p: int, q: int) -> None:
+    """One Jacobi rotation zeroing B[p, q] of symmetric B (B ← Jᵀ B J, V ← V J; needs B[p, q] ≠ 0)."""
+    n = B.shape[0]
+    bpq = B[p, q]
+    theta = (B[q, q] - B[p, p]) / (2.0 * bpq)
+    t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + np.sqrt(theta * theta + 1.0))
+    c = 1.0 / np.sqrt(t * t + 1.0)
+    s = t * c
+    for k in range(n):
+        bkp, bkq = B[k, p], B[k, q]
+        B[k, p] = c * bkp - s * bkq
+        B[k, q] = s * bkp + c * bkq
+    for k in range(n):
+        bpk, bqk = B[p, k], B[q, k]
+        B[p, k] = c * bpk - s * bqk
+        B[q, k] = s * bpk + c * bqk
+    for k in range(n):
+        vkp, vkq = V[k, p], V[k, q]
+        V[k, p] = c * vkp - s * vkq
+        V[k, q] = s * vkp + c * vkq
+
+
+@_jit
 def _sym_eig(A: Array) -> tuple[Array, Array]:
     """Eigenvalues and orthonormal eigenvectors of a small symmetric matrix (cyclic Jacobi to round-off)."""
     n = A.shape[0]
@@ -307,25 +330,9 @@ def _sym_eig(A: Array) -> tuple[Array, Array]:
             break
         for p in range(n - 1):
             for q in range(p + 1, n):
-                bpq = B[p, q]
-                if bpq == 0.0:
+                if B[p, q] == 0.0:
                     continue
-                theta = (B[q, q] - B[p, p]) / (2.0 * bpq)
-                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + np.sqrt(theta * theta + 1.0))
-                c = 1.0 / np.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(n):
-                    bkp, bkq = B[k, p], B[k, q]
-                    B[k, p] = c * bkp - s * bkq
-                    B[k, q] = s * bkp + c * bkq
-                for k in range(n):
-                    bpk, bqk = B[p, k], B[q, k]
-                    B[p, k] = c * bpk - s * bqk
-                    B[q, k] = s * bpk + c * bqk
-                for k in range(n):
-                    vkp, vkq = V[k, p], V[k, q]
-                    V[k, p] = c * vkp - s * vkq
-                    V[k, q] = s * vkp + c * vkq
+                jacobi_rotate(B, V, p, q)
     lam = np.empty(n)
     for i in range(n):
         lam[i] = B[i, i]

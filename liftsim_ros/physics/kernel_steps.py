@@ -21,6 +21,7 @@ from liftsim_ros.physics.kernel import (
     _cholesky_inverse,
     assemble,
     axial_stiffness,
+    jacobi_rotate,
     lu_factor,
     lu_solve,
     nonlinear_force,
@@ -77,25 +78,9 @@ def jacobi_update(A: Array, U0: Array, tol: float, max_sweeps: int) -> tuple[Arr
             break
         for p in range(n - 1):
             for q in range(p + 1, n):
-                bpq = B[p, q]
-                if abs(bpq) <= skip:
+                if abs(B[p, q]) <= skip:
                     continue
-                theta = (B[q, q] - B[p, p]) / (2.0 * bpq)
-                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + np.sqrt(theta * theta + 1.0))
-                c = 1.0 / np.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(n):
-                    bkp, bkq = B[k, p], B[k, q]
-                    B[k, p] = c * bkp - s * bkq
-                    B[k, q] = s * bkp + c * bkq
-                for k in range(n):
-                    bpk, bqk = B[p, k], B[q, k]
-                    B[p, k] = c * bpk - s * bqk
-                    B[q, k] = s * bpk + c * bqk
-                for k in range(n):
-                    vkp, vkq = V[k, p], V[k, q]
-                    V[k, p] = c * vkp - s * vkq
-                    V[k, q] = s * vkp + c * vkq
+                jacobi_rotate(B, V, p, q)
     lam = np.empty(n)
     for i in range(n):
         lam[i] = B[i, i]
