@@ -41,6 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from liftsim_ros.nodes import player as player_node  # rclpy loads here, not at --help
+    from liftsim_ros.nodes.ros_env import SupervisedExecutor
 
     rclpy = player_node.rclpy
     with rclpy.init(signal_handler_options=player_node.SignalHandlerOptions.NO):
@@ -53,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
             clock_rate_hz=args.clock,
             delay_s=args.delay,
         )
-        executor = player_node.SupervisedExecutor()
+        executor = SupervisedExecutor()
         executor.add_node(node)
         try:
             why = player_node.spin_until_stopped(executor, done=node.done.is_set)

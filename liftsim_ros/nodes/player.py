@@ -39,8 +39,8 @@ from liftsim_ros.errors import BagError, ConfigError
 from liftsim_ros.io.cdr import message_class
 from liftsim_ros.io.playback import PlaybackOptions, PlaybackSchedule, offer_qos_for_recorded
 from liftsim_ros.io.reader import BagReader
-from liftsim_ros.nodes.recorder import qos_to_rclpy, spin_until_stopped
-from liftsim_ros.nodes.ros_env import SupervisedExecutor, declare
+from liftsim_ros.nodes.recorder import qos_to_rclpy, spin_until_stopped, start_supervised
+from liftsim_ros.nodes.ros_env import declare
 
 CLOCK_TOPIC = "/clock"
 #: messages published per wake-up at most, so /clock and stop requests are served in bursts
@@ -235,13 +235,7 @@ class Player(Node):
 
 def main(args: list[str] | None = None) -> None:
     with rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO):
-        try:
-            node = Player()
-        except (ConfigError, BagError) as exc:
-            print(f"player: error: {exc}", file=sys.stderr)
-            raise SystemExit(1) from None
-        executor = SupervisedExecutor()  # a callback exception is caught and reported, not fatal
-        executor.add_node(node)
+        node, executor = start_supervised("player", Player)
         try:
             why = spin_until_stopped(executor, done=node.done.is_set)
         except (KeyboardInterrupt, ExternalShutdownException):

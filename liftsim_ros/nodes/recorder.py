@@ -36,7 +36,7 @@ import time
 from collections.abc import Callable, Sequence
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
@@ -457,15 +457,26 @@ def spin_until_stopped(
     return reason[0]
 
 
+NodeT = TypeVar("NodeT", bound=Node)
+
+
+def start_supervised(prog: str, make: Callable[[], NodeT]) -> tuple[NodeT, SupervisedExecutor]:
+    """A node script's start: ``make()`` its node and add it to a :class:`SupervisedExecutor`
+    (a callback exception is caught and reported, not fatal). A ConfigError or BagError from
+    ``make`` is printed as ``<prog>: error: ...`` on stderr and exits with status 1."""
+    try:
+        node = make()
+    except (ConfigError, BagError) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None
+    executor = SupervisedExecutor()
+    executor.add_node(node)
+    return node, executor
+
+
 def main(args: list[str] | None = None) -> None:
     with rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO):
-        try:
-            node = Recorder()
-        except (ConfigError, BagError) as exc:
-            print(f"recorder: error: {exc}", file=sys.stderr)
-            raise SystemExit(1) from None
-        executor = SupervisedExecutor()  # a callback exception is caught and reported, not fatal
-        executor.add_node(node)
+        node, executor = start_supervised("recorder", Recorder)
         started = time.monotonic()
         try:
             why = spin_until_stopped(executor)
