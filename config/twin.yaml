@@ -9,7 +9,7 @@ twin:
     dt_s: 0.02                   # integrator step
     forecast_method: modal       # forecast integrator (inputs known ahead; 0.1 s steps, faster)
     n_points: 21                 # envelope points per rope section
-    input_delay_s: 0.02          # the core runs this far behind the clock (one sway-sample period)
+    input_delay_s: 0.02          # sway delivery allowance: the core runs this + one sway-input period behind the clock
     sway_timeout_s: 1.0          # older sway input: WARN, last sample held
     moving_model: true           # guides-off model of a travelling car (thesis Ch. 5)
     marker_magnify: 10.0         # rope displacement magnification in /twin/rope/markers

@@ -12,8 +12,8 @@ frequencies, markers), vibration_rate_hz (256: /twin/car/vibration), method (mid
 integrates exactly to "now", never ahead of the inputs received; the modal stepper's 0.1 s
 steps would run ahead of a live sway stream), dt_s (0.02, integrator step), forecast_method
 (modal: the forecast knows its inputs ahead), n_points (21 per section), input_delay_s (0.02:
-the core runs this far behind the clock so each step has the sway samples around it; one
-sway-sample period), sway_timeout_s (1.0: older sway input is reported stale and held),
+the allowance for a sway sample's delivery; the core runs this plus one sway-input period
+behind the clock, see below), sway_timeout_s (1.0: older sway input is reported stale and held),
 moving_model (true: guides-off model of a travelling car), marker_magnify (10), forecast
 (true), estimate_wait_s (3.0), start_ramp_s (< 0: 0 on sim time, 5 s on wall time: the sway
 is faded in so a twin started on a swaying building sees no step); health bounds lag_warn_s
@@ -24,12 +24,20 @@ max_advance_per_tick_s (0.25: a tick integrates at most this much, so a catch-up
 the executor; the lag shows instead) and resync_after_s (2.0: further behind, the core is
 restarted at the clock from its current state, counted as ``resyncs`` and WARN for 5 s).
 
-The core starts at the first sway sample (or after sway_timeout_s without one).
+The core starts at the second sway sample, when the input's period is known (or after
+sway_timeout_s without one).
 
-Each tick (timer at rate_hz) advances the core to min(now − input_delay_s, newest sway
-sample) and publishes the snapshot stamped with the core's time (the instant the state
+Each tick (timer at rate_hz) advances the core to min(now − delay, newest sway sample) and
+publishes the snapshot stamped with the core's time (the instant the state
 describes, on the node's clock); a stamp is never published twice (a tick whose core
-did not advance is skipped and counted, ``skipped_stamps``). A SimulationError (or any
+did not advance is skipped and counted, ``skipped_stamps``).
+The delay is input_delay_s + the sway input's period (:attr:`LiveSway.period_s`, measured
+from its stamps: 0.02 s for building_sway's 50 Hz): the sample at or after the target (now −
+delay) is then at least input_delay_s old, so on a 100 Hz tick the core has the input of every
+instant it integrates to and moves on every tick. (With the delay one input period only, a
+50 Hz input delivered one tick late, as the lock-step clock delivers it, left every second tick
+clamped to the sample of the tick before: no new state, 50 Hz output.) A late or lost sample
+still clamps the target to the newest one: the core never integrates past its sway input. A SimulationError (or any
 non-finite output) puts the node in ERROR and stops its outputs; with ``restart`` the core
 is re-initialised restart_after_s later, once the sway input is fresh, from the last good
 state (finite, bounded, ≥ 1 s old) or, if that failed again within 5 s, from rest (the
@@ -113,7 +121,7 @@ class TwinNode(Node):
         self.p = p
         settings = TwinOutputSettings(float(p["rate_hz"]), float(p["slow_rate_hz"]), float(p["marker_magnify"]))
         self.period_ns = settings.period_ns
-        self.delay_s = float(p["input_delay_s"])
+        self.input_delay_s = float(p["input_delay_s"])
         self.sim_time = uses_sim_time(self)
         # core time = clock − epoch: 0 on sim time (core seconds = clock seconds, as in batch runs);
         # on wall time the start second, so core times stay small and keep full float resolution
@@ -165,6 +173,13 @@ class TwinNode(Node):
     @property
     def error(self) -> str:
         return self.health.error
+
+    @property
+    def delay_s(self) -> float:
+        """How far (s) the core runs behind the clock: input_delay_s (the delivery allowance) plus
+        one sway-input period (measured; 0 before two samples), so the sample at or after the
+        core's target has been due for input_delay_s (module docstring)."""
+        return self.input_delay_s + (self.sway.period_s or 0.0)
 
     def core_s(self, t_ns: int) -> float:
         """Core time (s) of a stamp on the node's clock (ns)."""
@@ -440,8 +455,8 @@ class TwinNode(Node):
         if self._first_tick_ns is None:
             self._first_tick_ns = t_ns
         waited_s = (t_ns - self._first_tick_ns) / m.NS_PER_S
-        if self.sway.newest_s == -np.inf and waited_s < float(self.p["sway_timeout_s"]):
-            return False
+        if self.sway.period_s is None and waited_s < float(self.p["sway_timeout_s"]):
+            return False  # the delay needs the input's period: two samples
         t0 = max(self.core_s(t_ns) - self.delay_s, 0.0)
         last = self.output_health.last_stamp_ns
         if self.core is None and last is not None:  # a restart: never behind a published stamp
@@ -462,13 +477,13 @@ class TwinNode(Node):
             self.out.send([self.outputs.forecast(t_ns, *out)])
 
     def _account(self, t_ns: int, compute_s: float) -> None:
-        # lag: how far the core is behind what its inputs allow (the clock − input_delay_s, or the
+        # lag: how far the core is behind what its inputs allow (the clock − delay_s, or the
         # newest sway sample while one is due); waiting for a late sample is input age, not lag
         lag = self._target_s(t_ns) - self.core.t_s if self.core is not None else None
         self.health.account(t_ns, lag, compute_s, self.period_ns, wall_clock=not self.sim_time)
 
     def ready_for(self, t_ns: int) -> bool:
-        """Lock-step: the tick for t_ns ran, the core reached t_ns − input_delay_s, no forecast pending."""
+        """Lock-step: the tick for t_ns ran, the core reached t_ns − delay_s, no forecast pending."""
         if not self.ticker.caught_up(t_ns):
             return False
         if self.error or self.core is None:  # failed, or waiting for its first sway input

@@ -122,12 +122,14 @@ class LiveSway:
         self.keep_s = keep_s
         self._t: list[float] = []
         self._s: list[Array] = []
+        self._period_s: float | None = None  # cached; reset by push
 
     def push(self, t_s: float, s23: Array) -> None:
         if self._t and t_s <= self._t[-1]:
             return
         self._t.append(float(t_s))
         self._s.append(np.asarray(s23, dtype=float).reshape(2, 3))
+        self._period_s = None
         while len(self._t) > 2 and self._t[-1] - self._t[0] > self.keep_s:
             self._t.pop(0)
             self._s.pop(0)
@@ -135,6 +137,14 @@ class LiveSway:
     @property
     def newest_s(self) -> float:
         return self._t[-1] if self._t else -math.inf
+
+    @property
+    def period_s(self) -> float | None:
+        """The stream's sample period (s): the median of the last (up to 16) stamp intervals; None
+        before two samples. The median, so one lost sample does not stretch it."""
+        if self._period_s is None and len(self._t) >= 2:
+            self._period_s = float(np.median(np.diff(self._t[-17:])))
+        return self._period_s
 
     def sample(self, t_s: float) -> Array:
         if not self._t:
