@@ -47,13 +47,14 @@ def test_short_demo_records_both_runs_and_compares(tmp_path: Path) -> None:
         for name in GRAPH:
             assert name in topics, f"{sub}: {name} not recorded; have {sorted(topics)}"
             assert topics[name].message_count > 0
-        # lock-step: no integrator step of the twin is skipped (it publishes each new core state once;
-        # its midpoint core steps 0.02 s, config/twin.yaml dt_s), over the whole 12 s
+        # lock-step: the twin publishes a new state on every 100 Hz tick (config/twin.yaml rate_hz; each
+        # state once), over the whole 12 s: stamps 10 ms apart, none skipped
         stamps = [deserialize(m.data, m.type_name).header.stamp for m in reader.messages(topics=["/twin/car/imu"])]
         t = [st.sec + 1e-9 * st.nanosec for st in stamps]
         assert t[-1] - t[0] > 11.0
         gaps = [b - a for a, b in itertools.pairwise(t)]
-        assert max(gaps) <= 0.02 + 1e-6, f"{sub}: the twin skipped steps (largest stamp gap {max(gaps):.3f} s)"
+        assert max(gaps) <= 0.01 + 1e-6, f"{sub}: the twin skipped ticks (largest stamp gap {max(gaps):.3f} s)"
+        assert len(t) >= 0.95 * 100 * (t[-1] - t[0]), f"{sub}: {len(t)} twin states in {t[-1] - t[0]:.2f} s"
         limits[sub] = [deserialize(m.data, m.type_name).data for m in reader.messages(topics=["/drive/speed_limit"])]
         f = read_findings(out / sub)
         assert f"verdict: {f.verdict()}" in text  # the printed findings are this bag's
