@@ -137,7 +137,9 @@ def test_2_fast_accelerometer_gives_the_same_sway(rig, rate_hz):
     assert got > 4 * 50 * dur, got
     assert sway.validator.rejected == rejected0  # valid samples at any rate are accepted
     states = [m.sway_state_from_msg(x)[1] for x in rig.probe.get("/building/sway/state")[n_state:]]
-    assert len(states) >= 100  # the 50 Hz grid went on
+    # the 50 Hz grid went on: one state per 20 ms of the (dur + 1) s played, less the grid's two edge
+    # windows (a grid time is published once its whole 20 ms box lies inside the samples' span)
+    assert len(states) >= round(50 * (dur + 1.0)) - 2, len(states)
     s = np.array(states)  # (n, 2, 3): S, dS, ddS per plane
     assert np.all(np.isfinite(s))
     assert np.max(np.abs(s[:, :, 0])) < 4 * AMP_M  # the sway's displacement (the filter's settling transient aside)
