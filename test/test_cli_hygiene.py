@@ -315,5 +315,6 @@ def test_case_text_with_a_relative_vertical_config_resolves_against_its_source()
     text = case.read_text(encoding="utf-8")
     assert "vertical_config: vertical_2to1.yaml" in text
     assert frames_of_case_yaml(text, str(case)) is not None
-    with pytest.raises(ConfigError, match=r"vertical_2to1\.yaml"):  # without its source it cannot be found
-        frames_of_case_yaml(text)
+    # without its source the file cannot be found: the bag gets no /tf, with a warning naming it
+    with pytest.warns(UserWarning, match=r"no /tf in this bag.*vertical_2to1\.yaml"):
+        assert frames_of_case_yaml(text) is None
