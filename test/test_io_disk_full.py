@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import errno
 import os
-import subprocess
-import uuid
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from tmpfs import mounted_tmpfs
 
 from liftsim_ros.errors import BagError
 from liftsim_ros.io import BagReader, BagRecoveryWarning, BagWriter, WriterOptions
@@ -129,20 +128,8 @@ def test_flush_failure_is_reported_and_the_bag_finished(tmp_path: Path) -> None:
 
 @pytest.fixture
 def tiny_tmpfs(tmp_path: Path) -> Iterator[Path]:
-    mnt = tmp_path / f"tiny-{uuid.uuid4().hex[:8]}"
-    mnt.mkdir()
-    try:
-        r = subprocess.run(
-            ["mount", "-t", "tmpfs", "-o", "size=512k", "tmpfs", str(mnt)], capture_output=True, timeout=10
-        )
-    except (OSError, subprocess.TimeoutExpired):
-        pytest.skip("cannot run mount")
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.decode(errors='replace').strip()})")
-    try:
+    with mounted_tmpfs(tmp_path, "512k") as mnt:
         yield mnt
-    finally:
-        subprocess.run(["umount", str(mnt)], capture_output=True, timeout=10)
 
 
 def test_real_full_tmpfs_leaves_a_readable_bag(tiny_tmpfs: Path) -> None:

@@ -12,7 +12,6 @@ import subprocess
 import sys
 import threading
 import time
-import uuid
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -26,6 +25,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import String
+from tmpfs import mounted_tmpfs
 
 from liftsim_ros.io import BagReader, BagRecoveryWarning
 from liftsim_ros.io.metadata import read_metadata
@@ -36,20 +36,8 @@ REPO = Path(__file__).resolve().parent.parent
 
 @pytest.fixture
 def tiny_tmpfs(tmp_path: Path) -> Iterator[Path]:
-    mnt = tmp_path / f"tiny-{uuid.uuid4().hex[:8]}"
-    mnt.mkdir()
-    try:
-        r = subprocess.run(
-            ["mount", "-t", "tmpfs", "-o", "size=384k", "tmpfs", str(mnt)], capture_output=True, timeout=10
-        )
-    except (OSError, subprocess.TimeoutExpired):
-        pytest.skip("cannot run mount")
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.decode(errors='replace').strip()})")
-    try:
+    with mounted_tmpfs(tmp_path, "384k", lazy_umount=True) as mnt:
         yield mnt
-    finally:
-        subprocess.run(["umount", "-l", str(mnt)], capture_output=True, timeout=10)
 
 
 def test_recorder_on_a_full_disk(tiny_tmpfs: Path) -> None:
