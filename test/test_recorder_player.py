@@ -320,7 +320,9 @@ class Sink:
 
 def _player(ros: Any, **kwargs: Any) -> Player:
     ctx, executor = ros
-    p = Player(f"player_{len(kwargs)}_{time.monotonic_ns()}", delay_s=1.0, context=ctx, **kwargs)
+    # start once the sink is matched (a fixed delay lost messages on a loaded CI host)
+    kwargs.setdefault("wait_for_subscribers", 1)
+    p = Player(f"player_{len(kwargs)}_{time.monotonic_ns()}", delay_s=0.0, context=ctx, **kwargs)
     executor.add_node(p)
     return p
 
@@ -382,6 +384,8 @@ def test_player_start_offset_and_bad_options(ros: Any, node: Node, play_bag: Any
     assert sink.on("/play/a") == [d for t, d, s in items if t == "/play/a" and s >= BAG_START_NS + 500 * MS]
     with pytest.raises(ConfigError, match=r"start_offset_s = 5\.0: must not exceed"):
         _player(ros, bag=path, start_offset_s=5.0)
+    with pytest.raises(ConfigError, match=r"wait_for_subscribers = -1: must be ≥ 0"):
+        _player(ros, bag=path, wait_for_subscribers=-1)
     with pytest.raises(ConfigError, match="topics = \\['/nope'\\]: not in the bag"):
         _player(ros, bag=path, topics=["/nope"])
 
@@ -390,7 +394,8 @@ def test_liftsim_replay_command(node: Node, play_bag: Any, capsys: pytest.Captur
     path, items = play_bag
     sink = Sink(node, {"/play/a": Float64, "/play/b": String})
     os.environ["ROS_DOMAIN_ID"] = str(DOMAIN_ID)  # run() uses the default context, from the environment
-    rc = cli.main(["replay", str(path), "--rate", "4", "--topics", "/play/b", "--delay", "1.0"])
+    rc = cli.main(["replay", str(path), "--rate", "4", "--topics", "/play/b", "--delay", "0",
+                     "--wait-for-subscribers", "1"])
     assert rc == 0
     assert wait_for(lambda: len(sink.on("/play/b")) >= 9, 3.0)
     assert sink.on("/play/b") == [d for t, d, _ in items if t == "/play/b"]

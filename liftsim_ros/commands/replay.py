@@ -1,7 +1,8 @@
 """``liftsim replay <bag>``: play a bag back onto the ROS graph (the player node, in-process).
 
 Options mirror ``ros2 bag play``: ``--rate``, ``--start`` (offset in s), ``--loop``,
-``--topics`` and ``--clock`` (publish the bag time on /clock, default 100 Hz). Ctrl-C or
+``--topics``, ``--clock`` (publish the bag time on /clock, default 100 Hz), ``--delay`` and
+``--wait-for-subscribers N`` (start once every played topic has N subscribers, up to 10 s). Ctrl-C or
 SIGTERM stops playback; the exit status is 0 once every selected message is out (or when
 a ``--loop`` playback is stopped), 130 when interrupted before that, 1 on an error.
 """
@@ -11,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from liftsim_ros.commands.argtypes import bounded_float, existing_path, topic_name
+from liftsim_ros.commands.argtypes import bounded_float, bounded_int, existing_path, topic_name
 
 NAME = "replay"
 HELP = "play a bag back onto the ROS graph"
@@ -37,6 +38,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--delay", type=bounded_float(0.0, 60.0, unit="s"), default=0.5, metavar="S",
                    help="wait for discovery first, 0..60 s (default 0.5 s)")
+    p.add_argument("--wait-for-subscribers", type=bounded_int(0, 1000), default=0, metavar="N",
+                   help="then wait (up to 10 s) until every played topic has N subscribers (default 0: no wait)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
             topics=args.topics,
             clock_rate_hz=args.clock,
             delay_s=args.delay,
+            wait_for_subscribers=args.wait_for_subscribers,
         )
         executor = SupervisedExecutor()
         executor.add_node(node)

@@ -127,6 +127,7 @@ class Graph:
         self.executor: ros_env.SupervisedExecutor | None = None
         self._thread: threading.Thread | None = None
         self.thread_error = ""  # why the background thread ended, if it died
+        self._closing = False  # set by shutdown(): errors of the spinning thread are then expected
 
     # -- lifecycle -------------------------------------------------------------------
     def start(self) -> Graph:
@@ -188,11 +189,11 @@ class Graph:
         try:
             self.executor.spin()
         except BaseException as exc:  # context shut down under the executor, or the executor itself failed
-            if self.context.ok():
+            if self.context.ok() and not self._closing:
                 self.thread_error = f"{type(exc).__name__}: {exc}"
                 raise
         finally:
-            if self.context.ok() and not self.thread_error:
+            if self.context.ok() and not self.thread_error and not self._closing:
                 self.thread_error = "the executor stopped spinning"
 
     def problems(self, silent_s: float = 3.0, stall_s: float = 30.0) -> list[str]:
@@ -230,10 +231,11 @@ class Graph:
 
     def shutdown(self) -> None:
         """Stop spinning, destroy every node, shut the context down (safe to call twice)."""
+        self._closing = True  # an entity destroyed under a still-spinning executor is not an error now
         if self.executor is not None:
-            self.executor.shutdown(timeout_sec=5.0)
+            self.executor.shutdown(timeout_sec=30.0)
         if self._thread is not None:
-            self._thread.join(timeout=5.0)
+            self._thread.join(timeout=30.0)  # a loaded host can take seconds to leave the wait set
             self._thread = None
         for node in list(self.nodes.values()):
             node.destroy_node()

@@ -9,10 +9,16 @@ published on ``/clock`` (rosgraph_msgs/Clock, best effort, depth 1) at that rate
 playing, for ``use_sim_time`` consumers; a recorded ``/clock`` is then not replayed.
 
 Publishing runs on a thread of its own (so timing does not depend on the executor);
-``delay_s`` waits for subscribers to be discovered before the first message.
+``delay_s`` waits for subscribers to be discovered before the first message, and
+``wait_for_subscribers`` > 0 then waits (up to ``discovery_timeout_s``) until every played
+topic has that many matched subscriptions, which a fixed delay cannot promise on a loaded
+host. At the end, reliable publishers wait up to ``ack_timeout_s`` for their last messages to
+be acknowledged (as ``ros2 bag play --wait-for-all-acked`` does), so a short playback is not
+cut off by destroying its publishers.
 
 Parameters: ``bag`` (required), ``rate`` (1.0), ``start_offset_s`` (0.0), ``loop`` (false),
-``topics`` (empty: all), ``clock_rate_hz`` (0: no /clock), ``delay_s`` (0.5).
+``topics`` (empty: all), ``clock_rate_hz`` (0: no /clock), ``delay_s`` (0.5),
+``wait_for_subscribers`` (0: do not wait), ``discovery_timeout_s`` (10.0), ``ack_timeout_s`` (2.0).
 """
 
 from __future__ import annotations
@@ -54,6 +60,9 @@ DEFAULTS: dict[str, Any] = {
     "topics": Parameter.Type.STRING_ARRAY,
     "clock_rate_hz": 0.0,
     "delay_s": 0.5,
+    "wait_for_subscribers": 0,
+    "discovery_timeout_s": 10.0,
+    "ack_timeout_s": 2.0,
 }
 
 
@@ -80,6 +89,9 @@ class Player(Node):
         topics: Sequence[str] | None = None,
         clock_rate_hz: float | None = None,
         delay_s: float | None = None,
+        wait_for_subscribers: int | None = None,
+        discovery_timeout_s: float | None = None,
+        ack_timeout_s: float | None = None,
         autostart: bool = True,
         **node_kwargs: Any,
     ):
@@ -91,6 +103,9 @@ class Player(Node):
             "topics": list(topics) if topics else None,
             "clock_rate_hz": None if clock_rate_hz is None else float(clock_rate_hz),
             "delay_s": None if delay_s is None else float(delay_s),
+            "wait_for_subscribers": None if wait_for_subscribers is None else int(wait_for_subscribers),
+            "discovery_timeout_s": None if discovery_timeout_s is None else float(discovery_timeout_s),
+            "ack_timeout_s": None if ack_timeout_s is None else float(ack_timeout_s),
         }
         overrides = list(node_kwargs.pop("parameter_overrides", None) or [])
         overrides += [Parameter(k, value=v) for k, v in given.items() if v is not None]
@@ -117,6 +132,14 @@ class Player(Node):
             raise ConfigError("clock_rate_hz", p["clock_rate_hz"], "must be ≥ 0 (0: no /clock)")
         if not p["delay_s"] >= 0:
             raise ConfigError("delay_s", p["delay_s"], "must be ≥ 0 s")
+        if not p["wait_for_subscribers"] >= 0:
+            raise ConfigError("wait_for_subscribers", p["wait_for_subscribers"], "must be ≥ 0 (0: do not wait)")
+        for name in ("discovery_timeout_s", "ack_timeout_s"):
+            if not p[name] >= 0:
+                raise ConfigError(name, p[name], "must be ≥ 0 s")
+        self.wait_for_subscribers = int(p["wait_for_subscribers"])
+        self.discovery_timeout_s = float(p["discovery_timeout_s"])
+        self.ack_timeout_s = float(p["ack_timeout_s"])
         self.options = PlaybackOptions(
             rate=float(p["rate"]),
             start_offset_s=float(p["start_offset_s"]),
@@ -193,9 +216,42 @@ class Player(Node):
             msg.clock.sec, msg.clock.nanosec = divmod(t, 1_000_000_000)
             self._clock_pub.publish(msg)
 
+    def _await_subscribers(self) -> bool:
+        """Wait until every publisher has ``wait_for_subscribers`` matches; False if stopped.
+
+        A timeout is not an error (a bag may be played to nobody): it is logged and playback
+        starts.
+        """
+        if self.wait_for_subscribers <= 0:
+            return True
+        deadline = time.monotonic() + self.discovery_timeout_s
+        while True:
+            short = [t for t, pub in self._publishers_by_topic.items()
+                     if pub.get_subscription_count() < self.wait_for_subscribers]
+            if not short:
+                return True
+            if time.monotonic() >= deadline:
+                self.get_logger().warning(
+                    f"playing although {short} have fewer than {self.wait_for_subscribers} "
+                    f"subscriber(s) after {self.discovery_timeout_s} s")
+                return True
+            if self._stop.wait(0.02):  # discovery has no event to wait on in rclpy: poll
+                return False
+
+    def _await_acks(self) -> None:
+        if self.ack_timeout_s <= 0:
+            return
+        from rclpy.duration import Duration
+
+        deadline = time.monotonic() + self.ack_timeout_s
+        for topic, pub in self._publishers_by_topic.items():
+            left = max(0.0, deadline - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                self.get_logger().warning(f"{topic}: not every message acknowledged within {self.ack_timeout_s} s")
+
     def _play(self) -> None:
         try:
-            if self._stop.wait(self.delay_s):
+            if self._stop.wait(self.delay_s) or not self._await_subscribers():
                 return
             sched = self.schedule
             sched.start(time.monotonic_ns())
@@ -211,6 +267,7 @@ class Player(Node):
                     next_clock_ns = max(next_clock_ns + clock_period_ns, now)
                 if sched.finished:
                     self._publish_clock(time.monotonic_ns())
+                    self._await_acks()
                     break
                 wake = sched.next_due_ns()
                 if clock_period_ns:
