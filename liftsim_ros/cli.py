@@ -83,6 +83,10 @@ def main(argv: list[str] | None = None) -> int:
     except LiftsimError as exc:
         print(f"liftsim {args.command}: error: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # `liftsim info BAG | head`: the reader left; not an error of ours
+        # Python flushes stdout again at exit: point it at devnull so that flush cannot fail
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141  # what a shell reports for a writer killed by SIGPIPE (128 + 13)
     except OSError as exc:  # a path the checks could not foresee (disk full, permissions changed)
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"liftsim {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)

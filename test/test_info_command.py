@@ -50,3 +50,17 @@ def test_info_json_and_bad_path(capsys: pytest.CaptureFixture[str], tmp_path: Pa
     assert d["size_bytes"] == (SAMPLE / "sample_0.mcap").stat().st_size
     assert main(["info", str(tmp_path / "nope")]) != 0
     assert "nope" in capsys.readouterr().err
+
+
+def test_info_into_a_closed_pipe_is_quiet() -> None:
+    """`liftsim info BAG | head -1`: the reader leaves early; no traceback, no "error", status 141."""
+    import subprocess
+
+    env = {**os.environ, "AMENT_PREFIX_PATH": sys.prefix}
+    proc = subprocess.Popen([sys.executable, "-m", "liftsim_ros.cli", "info", str(SAMPLE)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # the reader is gone before the first write (head -0; head after its line)
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 141
+    assert "Traceback" not in err and "error" not in err, err
