@@ -9,7 +9,7 @@ building motion at every rope end.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -31,6 +31,7 @@ from liftsim_ros.physics.sway import F, xi_at_moving_point
 from liftsim_ros.physics.tension import SectionTensions, quasi_static_tensions
 
 if TYPE_CHECKING:
+    from liftsim_ros.physics.kernel_frames import FrameData
     from liftsim_ros.physics.vertical_nroping import VerticalParams
 
 
@@ -77,6 +78,10 @@ class LiftInputs:
     # the tensions without the rigid-body inertia (a = 0): for a model whose vertical DOFs carry it
     # (``ModelParams.vertical_rigid_mode``, the coupled seed-001 structure)
     static_tension: bool = False
+    # compiled frames (physics/kernel_frames.py): True / False, or None: when the default kernel is 'numba'
+    compiled_frames: bool | None = None
+    _fd: FrameData | None = field(default=None, init=False, repr=False, compare=False)
+    _fd_key: tuple[object, ...] | None = field(default=None, init=False, repr=False, compare=False)
 
     def tensions(self, t_s: float, inertial: bool | None = None) -> SectionTensions:
         """Per-rope tensions of every section at ``t_s``, with the rigid-body inertia of the profile
@@ -93,6 +98,39 @@ class LiftInputs:
         return SectionTensions(ten.top_n[side], ten.bottom_n[side])
 
     def frame(self, t_s: float) -> InputFrame:
+        """The inputs at ``t_s``: compiled (:mod:`.kernel_frames`) where the compiled kernel is the default
+        and it covers these inputs, else :meth:`frame_reference` (the definition; equal to 1e-12)."""
+        fd = self.frame_data()
+        if fd is None:
+            return self.frame_reference(t_s)
+        from liftsim_ros.physics.kernel_frames import frame_blocks, input_frame
+
+        car = np.array(self.motion.sample(t_s), dtype=np.float64).reshape(1, 4)
+        sway = np.asarray(self.sway.sample(t_s), dtype=np.float64).reshape(1, 2, 3)
+        fbs, xis, _ = frame_blocks(fd, car, sway)
+        return input_frame(t_s, fbs[0], xis[0], car[0], sway[0])
+
+    def frame_data(self) -> FrameData | None:
+        """The compiled frame's constants (:func:`~liftsim_ros.physics.kernel_frames.frame_spec`), or None: the
+        compiled frames are off (``compiled_frames`` False, or None and ``$LIFTSIM_KERNEL`` not 'numba'), or
+        do not cover these inputs. Memoised on the inputs' parts (shaft, shape, case, static_tension)."""
+        key = (id(self.case), id(self.shaft), id(self.shape), self.static_tension, self.compiled_frames)
+        if self._fd_key != key:
+            use = self.compiled_frames
+            if use is None:
+                from liftsim_ros.physics.stepper import default_kernel
+
+                use = default_kernel() == "numba"
+            fd = None
+            if use:
+                from liftsim_ros.physics.kernel_frames import frame_spec
+
+                fd = frame_spec(self)
+            self._fd, self._fd_key = fd, key
+        return self._fd
+
+    def frame_reference(self, t_s: float) -> InputFrame:
+        """The inputs at ``t_s`` in plain Python: the definition the compiled frames are held to."""
         inst = self.case.installation
         ht, v, a, j = self.motion.sample(t_s)
         mo = self.shaft.motion(ht, v, a)

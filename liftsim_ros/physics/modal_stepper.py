@@ -141,6 +141,10 @@ class ModalStepper(StepperBase):
         n, n_slots = model.n_dof, model.n_ext - model.n_dof
         self._no_start = (np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n), np.zeros(n_slots))
         self._modes: Array | None = None  # last reduced eigenvectors (warm start)
+        # the compiled frames' constants (physics/kernel_frames.py) when the inputs allow them
+        self._frame_data = None
+        if self._compiled is not None and hasattr(inputs, "frame_data"):
+            self._frame_data = inputs.frame_data()
         if self._compiled is not None:
             self.last_acc = self._acceleration_numba(self._frame(self.t_s), self.q, self.v)
         else:
@@ -212,17 +216,27 @@ class ModalStepper(StepperBase):
 
     def _step_numba(self, h: float) -> StepOutcome:
         from liftsim_ros.physics import kernel_steps as ks
-        from liftsim_ros.physics.kernel import frame_block
+        from liftsim_ros.physics.kernel import ROW_TB, ROW_TT, frame_block
+        from liftsim_ros.physics.kernel_frames import frame_blocks, sample_inputs
 
         cm = self._compiled
         assert cm is not None
         t0, tm, t1 = self._t, self._t + 0.5 * h, self._t + h
-        fr0 = self._start_frame if self._start_frame is not None else self._frame(t0)
-        frm, fr1 = self._frame(tm), self._frame(t1)
-        blocks = [frame_block(f) for f in (fr0, frm, fr1)]
-        fbs = np.stack([b[0] for b in blocks])
-        xis = np.stack([b[1] for b in blocks])
-        cars = np.array([b[2] for b in blocks])
+        fd = self._frame_data
+        if fd is not None:  # compiled frames (kernel_frames): the three instants in one call
+            w = time.perf_counter()
+            c3, s3 = sample_inputs(self.inputs, (t0, tm, t1))  # type: ignore[arg-type]
+            fbs, xis, cars = frame_blocks(fd, c3, s3)
+            self.stats.frames_s += time.perf_counter() - w
+            quasi1 = np.minimum(fbs[2, ROW_TT], fbs[2, ROW_TB])
+        else:
+            fr0 = self._start_frame if self._start_frame is not None else self._frame(t0)
+            frm, fr1 = self._frame(tm), self._frame(t1)
+            blocks = [frame_block(f) for f in (fr0, frm, fr1)]
+            fbs = np.stack([b[0] for b in blocks])
+            xis = np.stack([b[1] for b in blocks])
+            cars = np.array([b[2] for b in blocks])
+            quasi1 = np.minimum(fr1.tension_top_n, fr1.tension_bot_n)
         n = self.model.n_dof
         warm = self.warm_modes and self._modes is not None
         u0 = self._modes if warm and self._modes is not None else np.eye(n)
@@ -257,10 +271,10 @@ class ModalStepper(StepperBase):
             return NOT_CONVERGED
         if code == ks.CODE_TOO_INACCURATE:
             return StepOutcome(StepStatus.TOO_INACCURATE, float(err))
-        self._record_tension(t1, np.minimum(fr1.tension_top_n, fr1.tension_bot_n), totals)
+        self._record_tension(t1, quasi1, totals)
         self._accept(h, q1, v1, a1)
         self.balance.accept()
-        self._start_frame = fr1
+        self._start_frame = fr1 if fd is None else None
         self._start_mats = end
         return StepOutcome(StepStatus.ACCEPTED, float(err))
 
