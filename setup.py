@@ -14,6 +14,8 @@ NODES = [
     "impact_monitor",
     "ride_quality_monitor",
     "sway_operation",
+    "policy",
+    "example_controller",
     "recorder",
     "player",
     "zenoh_bridge",

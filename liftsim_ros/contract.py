@@ -119,7 +119,7 @@ TOPICS: tuple[Topic, ...] = (
         "m",
         "hoistway",
         STATE_QOS,
-        "controllers / operator / sway_operation",
+        "controllers / operator / sway_operation / policy",
         "target car height (m above the bottom landing), accepted in [0, travel]; the drive replans "
         "smoothly from its current state under the speed limit in force and drops the rest of a scripted "
         "trip; a non-finite or out-of-shaft value is ignored with a WARN on /diagnostics",
@@ -131,11 +131,24 @@ TOPICS: tuple[Topic, ...] = (
         "m/s",
         "-",
         STATE_QOS,
-        "controllers / sway_operation",
+        "controllers / sway_operation / policy",
         "speed limit (m/s), accepted in [min_speed_limit_m_s (0.1), rated speed]: above the rated speed "
         "capped to it, non-finite or below the minimum ignored (limit unchanged), either with a WARN "
         "saying so; an accepted limit replans the running leg and the rest of a scripted trip and stays "
         "in force for later commands until the next limit (the rated speed lifts it)",
+    ),
+    Topic(
+        "/lift/trip_request",
+        "std_msgs/msg/Float64",
+        "on demand",
+        "m",
+        "hoistway",
+        STATE_QOS,
+        "operator / dispatcher",
+        "a trip the dispatcher wants run: target car height (m above the bottom landing, in [0, travel]); "
+        "the policy node asks its policy (approve_trip) and sends it to the drive (/drive/speed_limit, "
+        "/drive/command) or holds it while the policy says wait or the car is out of service; one request "
+        "pending at a time (a newer one replaces it); outside the shaft: ignored with a WARN",
     ),
     Topic(
         "/drive/encoder",
@@ -283,6 +296,28 @@ TOPICS: tuple[Topic, ...] = (
         STATE_QOS,
         "every node",
         "status of each node and monitor: levels OK/WARN/ERROR/STALE with key-values",
+    ),
+    Topic(
+        "/controller/step",
+        "std_msgs/msg/Header",
+        "each control period (gated lock-step)",
+        "s",
+        "-",
+        STATE_QOS,
+        "controller gate",
+        "the gated lock-step clock stands at header.stamp (a multiple of the control period) and waits for "
+        "/controller/answer with that stamp before it advances; re-sent while it waits",
+    ),
+    Topic(
+        "/controller/answer",
+        "std_msgs/msg/Header",
+        "once per /controller/step",
+        "s",
+        "-",
+        STATE_QOS,
+        "controllers / policy / example_controller",
+        "a controller has acted on the control period header.stamp (publish its actions first); frame_id = "
+        "the controller's name (a gate waiting for several controllers counts distinct names)",
     ),
 )
 

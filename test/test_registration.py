@@ -18,10 +18,11 @@ from liftsim_ros import contract
 ROOT = Path(__file__).resolve().parent.parent
 NODES_DIR = ROOT / "liftsim_ros" / "nodes"
 #: modules of liftsim_ros/nodes that are not nodes
-HELPERS = {"__init__", "graph", "outlets", "ros_env"}
+HELPERS = {"__init__", "graph", "outlets", "ros_env", "controller_gate"}
 #: publishers in the contract that are not nodes of this package
 EXTERNAL = {"batch runner", "player", "demo clock", "building sensors", "controllers", "operator",
-            "drive encoder (live mode)", "every node", "recorder", "foxglove view"}  # fmt: skip
+            "drive encoder (live mode)", "every node", "recorder", "foxglove view",
+            "dispatcher", "controller gate"}  # fmt: skip
 
 
 def setup_nodes() -> list[str]:
