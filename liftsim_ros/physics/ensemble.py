@@ -9,6 +9,7 @@ each scenario is its sampled state and the stepper's counters.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -17,10 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from liftsim_ros.physics.builders import build_lift
+from liftsim_ros.physics.builders import LiftInputs, build_lift
 from liftsim_ros.physics.config import LiftCase
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
 from liftsim_ros.physics.modal_stepper import ModalStepper
+from liftsim_ros.physics.model import RopeCarModel
 from liftsim_ros.physics.sway import CubicModeShape, HarmonicSway
 
 Array = NDArray[np.float64]
@@ -89,11 +91,18 @@ def trip_of(spec: EnsembleSpec) -> SCurveTrip:
     return SCurveTrip.plan(0.0, spec.case.installation.geometry.travel_m, limits)
 
 
-def run_scenario(spec: EnsembleSpec, scenario: SwayScenario) -> ScenarioRun:
-    """One scenario on its own (also what each ensemble worker runs)."""
-    case = spec.case.with_options(n_modes=spec.n_modes)
-    trip = trip_of(spec)
-    model, inputs = build_lift(case, trip, scenario.sway(), CubicModeShape(), moving=True)
+def run_scenario(spec: EnsembleSpec, scenario: SwayScenario, built: tuple[RopeCarModel, LiftInputs] | None = None
+                 ) -> ScenarioRun:  # fmt: skip
+    """One scenario on its own (also what each ensemble worker runs). ``built``: the spec's model and
+    inputs from :func:`build_spec` to reuse (building them costs ~0.1 s); the scenario's sway replaces
+    the inputs' and the model's vertical-damping cache is reset, so the run is the same as without."""
+    if built is None:
+        built = build_spec(spec)
+    model, base = built
+    model.reset_damping_cache()
+    inputs = dataclasses.replace(base, sway=scenario.sway())
+    trip = base.motion
+    assert isinstance(trip, SCurveTrip)
     stepper = ModalStepper(model, inputs, kernel=spec.kernel)
     t = np.arange(0.0, trip.t_end_s, spec.out_dt_s)
     q = np.empty((t.size, model.n_dof))
@@ -106,6 +115,12 @@ def run_scenario(spec: EnsembleSpec, scenario: SwayScenario) -> ScenarioRun:
     return ScenarioRun(scenario, t, q, stepper.stats.steps, stepper.stats.rejected, trip.t_end_s, wall)
 
 
+def build_spec(spec: EnsembleSpec) -> tuple[RopeCarModel, LiftInputs]:
+    """The model and inputs every scenario of ``spec`` shares (the inputs with a placeholder sway)."""
+    case = spec.case.with_options(n_modes=spec.n_modes)
+    return build_lift(case, trip_of(spec), HarmonicSway(0.0, 1.0, 0.0, 1.0), CubicModeShape(), moving=True)
+
+
 def _worker_init() -> None:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from liftsim_ros.physics.kernel_steps import warm_up
@@ -113,8 +128,10 @@ def _worker_init() -> None:
     warm_up()
 
 
-def _run_one(args: tuple[EnsembleSpec, SwayScenario]) -> ScenarioRun:
-    return run_scenario(*args)
+def _run_chunk(args: tuple[EnsembleSpec, list[SwayScenario]]) -> list[ScenarioRun]:
+    spec, chunk = args
+    built = build_spec(spec)
+    return [run_scenario(spec, sc, built) for sc in chunk]
 
 
 def run_ensemble(spec: EnsembleSpec, scenarios: list[SwayScenario], workers: int = 2) -> list[ScenarioRun]:
@@ -122,6 +139,13 @@ def run_ensemble(spec: EnsembleSpec, scenarios: list[SwayScenario], workers: int
     if workers < 1:
         raise ValueError(f"workers = {workers!r}: must be >= 1")
     if workers == 1:
-        return [run_scenario(spec, s) for s in scenarios]
+        return _run_chunk((spec, scenarios))
+    # chunks of scenarios, each sharing one model build; four chunks per worker balance the load
+    n_chunks = min(len(scenarios), 4 * workers)
+    chunks = [scenarios[k::n_chunks] for k in range(n_chunks)]
     with ProcessPoolExecutor(max_workers=workers, initializer=_worker_init) as pool:
-        return list(pool.map(_run_one, [(spec, s) for s in scenarios], chunksize=1))
+        done = list(pool.map(_run_chunk, [(spec, c) for c in chunks], chunksize=1))
+    out: list[ScenarioRun | None] = [None] * len(scenarios)
+    for k, runs in enumerate(done):
+        out[k::n_chunks] = runs
+    return [r for r in out if r is not None]
