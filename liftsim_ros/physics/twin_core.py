@@ -380,13 +380,7 @@ class TwinCore:
         model = self.model
         nm = model.params.n_modes
         n_sec = self.n_published
-        bnd = model.boundary_motion(fr)
-        a = model.section_coeffs(model.extended(st.q, bnd))[:, :n_sec]
-        absolute = a @ self._phi.T
-        z = fr.z_top_m[:n_sec, None] - np.outer(fr.length_m[:n_sec], self.s_points)
-        s_rel = (z / model.params.building_height_m).reshape(-1)
-        psi = np.asarray(self.shape.value(s_rel)).reshape(z.shape)
-        rel = absolute - psi[None] * fr.sway[:, 0][:, None, None]
+        rel, absolute, z = self._relative(fr)
         np.maximum(self.envelope_m, np.abs(rel), out=self.envelope_m)
         k = np.argmax(np.abs(rel), axis=2)
         worst = np.take_along_axis(np.abs(rel), k[..., None], axis=2)[..., 0]
@@ -423,6 +417,26 @@ class TwinCore:
             st.stats.steps,
             st.status,
         )
+
+    def _relative(self, fr: InputFrame) -> tuple[Array, Array, Array]:
+        """(V − ξ, V, z) at the sample points of the published sections, each ``(2, n_sec, n_points)``
+        but z ``(n_sec, n_points)``, for the stepper's state at frame ``fr``."""
+        model = self.model
+        n_sec = self.n_published
+        bnd = model.boundary_motion(fr)
+        a = model.section_coeffs(model.extended(self.stepper.q, bnd))[:, :n_sec]
+        absolute = a @ self._phi.T
+        z = fr.z_top_m[:n_sec, None] - np.outer(fr.length_m[:n_sec], self.s_points)
+        s_rel = (z / model.params.building_height_m).reshape(-1)
+        psi = np.asarray(self.shape.value(s_rel)).reshape(z.shape)
+        return absolute - psi[None] * fr.sway[:, 0][:, None, None], absolute, z
+
+    def worst_now(self) -> tuple[Array, float]:
+        """The forecast's part of :meth:`snapshot`: (max |V − ξ| over the sample points per plane and
+        section ``(2, n_sec)``, car height m) now, without the snapshot's other outputs."""
+        fr = self.frame()
+        rel, _, _ = self._relative(fr)
+        return np.abs(rel).max(axis=2), float(fr.car[0])
 
     def _car_acceleration(self, fr: InputFrame) -> Array:
         model, st = self.model, self.stepper
@@ -502,11 +516,11 @@ def forecast_trip(
     while t < t1_s - 1e-9:
         t = min(t + 0.1, t1_s)
         twin.advance_to(t)
-        snap = twin.snapshot()
-        better = snap.worst_m > worst
-        worst = np.where(better, snap.worst_m, worst)
+        worst_m, car_h = twin.worst_now()
+        better = worst_m > worst
+        worst = np.where(better, worst_m, worst)
         at_t = np.where(better, t, at_t)
-        at_h = np.where(better, snap.car[0], at_h)
+        at_h = np.where(better, car_h, at_h)
     return ForecastResult(
         t0_s, t1_s, worst, at_t, at_h, crossings or [], time.perf_counter() - wall0, sway_freq_hz, sway_amp_m
     )
