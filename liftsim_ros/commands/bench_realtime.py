@@ -140,6 +140,8 @@ def run_realtime_bench(
         time.sleep(warmup_s)
         missed0, ticks0, comp0 = hs.missed, hs.ticks, hs.compute_sum_s
         hs.compute_max_s = 0.0
+        timings = getattr(hs, "timings", {})
+        timings.clear()
         recording.set()
         t0 = time.monotonic()
         while time.monotonic() - t0 < duration_s:
@@ -152,6 +154,7 @@ def run_realtime_bench(
         comp_mean = (hs.compute_sum_s - comp0) / max(ticks, 1)
         comp_max = hs.compute_max_s
         forecasts = hs.forecasts
+        dist = {f"tick_{k}_p{q}_ms": 1e3 * _pct(list(v), q) for k, v in sorted(timings.items()) for q in (50, 99)}
         level, message, _ = twin.report()  # type: ignore[attr-defined]
         ex.shutdown(timeout_sec=5.0)
         th.join(timeout=5.0)
@@ -193,6 +196,7 @@ def run_realtime_bench(
         "latency_sway_to_twin_p99_ms": _pct(lat, 99),
         "latency_sway_to_monitor_p50_ms": _pct(lat_mon, 50) if mons else None,
         "latency_sway_to_monitor_p99_ms": _pct(lat_mon, 99) if mons else None,
+        **dist,
         "forecasts": int(forecasts),
         "twin_status": f"{m.LEVEL_NAMES[level]}: {message}",
     }

@@ -427,19 +427,32 @@ class TwinNode(Node):
         if t_ns <= 0:
             return
         wall0 = time.perf_counter()
+        hs = self.health
+        if not self.sim_time:  # how late the timer called this tick (executor queue, GIL), s
+            hs.sample("start_late", ((t_ns - self.ticker.t0_ns) % self.period_ns) / m.NS_PER_S)
         if self.error:
             self._maybe_restart(t_ns)
         if self.core is None and not self._start_core(t_ns):
             self._account(t_ns, time.perf_counter() - wall0)
             return
         self._maybe_forecast()
+        w = time.perf_counter()
         self._advance(t_ns)
+        hs.sample("advance", time.perf_counter() - w)
         core = self.core
         if core is not None and not self.error:
             stamp = self.outputs.stamp_ns(core.t_s)
             if self.output_health.admit(stamp):  # never the same stamp twice: a core that did not move is skipped
                 try:
-                    self.out.send(advance_and_tick(core, self.outputs, core.t_s))
+                    w = time.perf_counter()
+                    outs = advance_and_tick(core, self.outputs, core.t_s)
+                    w2 = time.perf_counter()
+                    self.out.send(outs)
+                    w3 = time.perf_counter()
+                    hs.sample("outputs", w2 - w)
+                    hs.sample("publish", w3 - w2)
+                    core.settle_checks()  # the step's growth check, once its state is out
+                    hs.sample("check", time.perf_counter() - w3)
                     self.output_health.sent(stamp, t_ns)
                     self.recovery.keep(core.t_s, core.stepper.q, core.stepper.v)
                 except SimulationError as exc:

@@ -23,6 +23,7 @@ state describes). Nothing here imports rclpy's executor.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -113,7 +114,19 @@ class TwinHealth:
     extra_checks: list[Callable[[], list[tuple[int, str]]]] = field(default_factory=list)
     #: more key-values: callables returning a mapping, merged by :meth:`values`
     extra_values: list[Callable[[], dict[str, object]]] = field(default_factory=list)
+    #: per-tick timings of the last ``keep_ticks`` ticks, s: 'compute' (the whole tick, from :meth:`account`)
+    #: and what the node books with :meth:`sample` (its phases, the tick's start lateness); for the
+    #: realtime bench's distributions
+    keep_ticks: int = 20000
+    timings: dict[str, deque[float]] = field(default_factory=dict)
     _prev_tick_ns: int | None = field(default=None, repr=False)
+
+    def sample(self, name: str, seconds: float) -> None:
+        """Book one tick's ``name`` timing (s) in :attr:`timings`."""
+        q = self.timings.get(name)
+        if q is None:
+            q = self.timings[name] = deque(maxlen=self.keep_ticks)
+        q.append(seconds)
 
     def account(self, t_ns: int, lag_s: float | None, compute_s: float, period_ns: int, wall_clock: bool) -> None:
         """One tick at clock time ``t_ns``: the core's lag behind its target (None: not started),
@@ -124,6 +137,7 @@ class TwinHealth:
             self.lag_max_s = max(self.lag_max_s, self.lag_s)
         self.compute_max_s = max(self.compute_max_s, compute_s)
         self.compute_sum_s += compute_s
+        self.sample("compute", compute_s)
         missed = self.lag_s > period_s
         if wall_clock:
             missed = missed or compute_s > period_s
@@ -133,6 +147,8 @@ class TwinHealth:
         self._prev_tick_ns = t_ns
 
     def values(self, core: TwinCore | None, sway_age_s: float) -> dict[str, object]:
+        if core is not None:
+            core.settle_checks()  # the midpoint stepper's last step is checked after its outputs went out
         st = core.stepper if core is not None else None
         values: dict[str, object] = {
             "t_s": core.t_s if core is not None else 0.0, "lag_s": self.lag_s, "lag_max_s": self.lag_max_s,
@@ -142,7 +158,7 @@ class TwinHealth:
             "plans": self.plans, "forecasts": self.forecasts, "dropped_inputs": self.dropped_inputs,
             "mode": self.mode,
         }  # fmt: skip
-        balance = getattr(st, "balance", None)  # the modal stepper's growth sentinel (physics/energy_balance.py)
+        balance = getattr(st, "balance", None)  # the stepper's growth sentinel (physics/energy_balance.py)
         if balance is not None:
             values.update({f"energy_balance_{k}": v for k, v in balance.summary().items()})
         if self.forecast_error:
@@ -163,6 +179,7 @@ class TwinHealth:
         out: list[tuple[int, str]] = []
         if sway_age_s > self.sway_timeout_s + delay_s:
             out.append((WARN, "sway input stale: holding the last sample"))
+        core.settle_checks()
         balance = getattr(core.stepper, "balance", None)
         if balance is not None and not balance.ok:
             out.append((WARN, f"energy balance: {balance.flagged} steps grew more than the inputs explain "

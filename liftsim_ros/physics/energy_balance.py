@@ -20,6 +20,7 @@ not a gradient and the balance does not apply.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -102,21 +103,44 @@ class BalanceMonitor:
     (> 1: too much). ``mode`` 'reject': the stepper counts that as error and retries smaller;
     'flag': the step is kept and counted in ``flagged``; 'off': no check (returns 0).
 
+    ``window_s`` > 0 judges the residual summed over the accepted steps of the last ``window_s``
+    (with the tried one) against their summed allowance: a fixed-step integrator's per-step
+    residual of an oscillation it resolves coarsely alternates in sign and cancels over a few
+    periods, while growth the inputs do not explain keeps one sign and adds up. A step with a slack
+    rope (no balance) empties the window. ``growth_only``: only an unexplained gain counts (a loss
+    does not drive a blow-up). The defaults (0, False) judge each step alone, both signs.
+
     Health figures: ``checked``, ``skipped_slack`` (steps with a clipped rope, where the balance
     does not apply), ``flagged``, ``worst_ratio`` (largest ratio of an accepted step),
     ``unexplained_j`` (sum of the accepted steps' residuals, J) and ``growth_j`` (their positive part).
     """
 
-    def __init__(self, mode: str = "reject", rtol_per_s: float = 1e-3, atol_j: float = 1e-6):
+    def __init__(
+        self,
+        mode: str = "reject",
+        rtol_per_s: float = 1e-3,
+        atol_j: float = 1e-6,
+        window_s: float = 0.0,
+        growth_only: bool = False,
+    ):
         if mode not in ENERGY_CHECK_MODES:
             raise ValueError(f"energy_check = {mode!r}: must be one of {', '.join(ENERGY_CHECK_MODES)}")
         if not rtol_per_s > 0.0:
             raise ValueError(f"energy_rtol_per_s = {rtol_per_s!r}: must be > 0")
         if not atol_j > 0.0:
             raise ValueError(f"energy_atol_j = {atol_j!r}: must be > 0")
+        if not window_s >= 0.0:
+            raise ValueError(f"energy_window_s = {window_s!r}: must be >= 0")
         self.mode = mode
         self.rtol_per_s = rtol_per_s
         self.atol_j = atol_j
+        self.window_s = float(window_s)
+        self.growth_only = bool(growth_only)
+        # the window: (h, residual, allowance) of the accepted steps, and their sums
+        self._win: deque[tuple[float, float, float]] = deque()
+        self._win_sums = [0.0, 0.0, 0.0]
+        self._allowed = 0.0
+        self._h_s = 0.0
         self.checked = 0
         self.skipped_slack = 0
         self.flagged = 0
@@ -143,11 +167,15 @@ class BalanceMonitor:
 
     def record(self, b: StepBalance | None, h_s: float) -> float:
         """:meth:`check` from a balance computed elsewhere (the compiled step's; None: a slack rope)."""
-        self.last, self._ratio = b, 0.0
+        self.last, self._ratio, self._h_s = b, 0.0, h_s
         if self.mode == "off" or b is None:
             return 0.0
         allowed = self.rtol_per_s * h_s * max(b.energy_j, b.work_j, self.atol_j)
-        self._ratio = abs(b.residual_j) / allowed
+        self._allowed = allowed
+        res = b.residual_j
+        if self.window_s > 0.0:
+            res, allowed = res + self._win_sums[1], allowed + self._win_sums[2]
+        self._ratio = (max(res, 0.0) if self.growth_only else abs(res)) / allowed
         return self._ratio if self.mode == "reject" else 0.0
 
     def accept(self) -> None:
@@ -156,6 +184,8 @@ class BalanceMonitor:
             return
         if self.last is None:
             self.skipped_slack += 1
+            self._win.clear()
+            self._win_sums = [0.0, 0.0, 0.0]
             return
         self.checked += 1
         self.worst_ratio = max(self.worst_ratio, self._ratio)
@@ -163,6 +193,16 @@ class BalanceMonitor:
         self.growth_j += max(self.last.residual_j, 0.0)
         if self._ratio > 1.0:
             self.flagged += 1
+        if self.window_s > 0.0:
+            item = (self._h_s, self.last.residual_j, self._allowed)
+            self._win.append(item)
+            sums = self._win_sums
+            for k in range(3):
+                sums[k] += item[k]
+            while len(self._win) > 1 and sums[0] - self._win[0][0] >= self.window_s * (1.0 - 1e-9):
+                old = self._win.popleft()
+                for k in range(3):
+                    sums[k] -= old[k]
 
     @property
     def ok(self) -> bool:

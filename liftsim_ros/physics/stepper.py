@@ -16,7 +16,25 @@ solved exactly each step with coefficients evaluated at the step midpoint;
 the stretching nonlinearity is resolved by a fixed-point iteration with the
 factorised linear operator (it is weak against the linear stiffness, so two
 to four iterations converge to 1e-10). If the iteration does not converge the
-step is halved and retried. Non-finite states raise
+step is halved and retried.
+
+Growth sentinel: every step's energy balance (:mod:`.energy_balance`, the same check
+the modal stepper makes) over the step's start, midpoint and end, with the midpoint
+rule's own midpoint state (q_m, v_m) = the mean of the ends. The midpoint rule keeps
+the energy of a step with frozen coefficients exactly, so what the balance finds is
+the step's misreading of the time-varying inputs, the stretching force's quadrature,
+or a force that is not in the model (a bug, a corrupted state). A symplectic rule's
+energy error stays bounded and oscillates (in issue 14.5's regime, parked on a 12 m
+rope at 10 ms steps: ±0.5 % with beats seconds long, while the solution is right),
+whereas a growth keeps its sign and adds up: so the sentinel judges the unexplained
+*gain* summed over the last ``energy_window_s`` (10 s) against the allowance of those
+steps (0.1 %/s of the energy by default). ``energy_check`` 'flag' (default: the
+live twin's fixed step is kept, the step is counted in ``balance.flagged`` and the
+twin reports it), 'reject' (the step is retried at half the size, as for a failed
+iteration) or 'off'. In 'flag' mode a step is checked when the next one starts (or
+at :meth:`MidpointStepper.settle_balance`), so a real-time caller publishes the state
+first; the check costs one input frame (shared with the caller through
+:meth:`MidpointStepper.frame_at`), two assemblies and the balance. Non-finite states raise
 :class:`~liftsim_ros.errors.NonFiniteStateError`; stepping a failed stepper
 raises :class:`~liftsim_ros.errors.SolverFailedError`.
 """
@@ -28,14 +46,15 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from scipy.linalg.lapack import dgetrf as _getrf
 from scipy.linalg.lapack import dgetrs as _getrs
 
 from liftsim_ros.errors import NonFiniteStateError, SimulationError, SlackRopeError, SolverFailedError
-from liftsim_ros.physics.model import Array, InputFrame, Inputs, RopeCarModel
+from liftsim_ros.physics.energy_balance import BalanceMonitor, StepBalance
+from liftsim_ros.physics.model import Array, InputFrame, Inputs, Matrices, RopeCarModel
 
 if TYPE_CHECKING:
     from liftsim_ros.physics.kernel import CompiledModel
@@ -270,6 +289,21 @@ class StepperBase:
         self.slack.update(t_s, slack)
 
 
+class _Compiled:
+    """The compiled functions the midpoint stepper's balance calls, imported once (not per step)."""
+
+    fns: Any = None
+
+    @classmethod
+    def get(cls) -> Any:
+        if cls.fns is None:
+            from liftsim_ros.physics.kernel import assemble, frame_block
+            from liftsim_ros.physics.kernel_steps import step_balance
+
+            cls.fns = (frame_block, assemble, step_balance)
+        return cls.fns
+
+
 class MidpointStepper(StepperBase):
     """Advance ``M q̈ + C q̇ + K q = F + f_nl`` with the implicit midpoint rule.
 
@@ -282,6 +316,9 @@ class MidpointStepper(StepperBase):
     dt_s : nominal step.
     tol : relative convergence tolerance of the fixed-point iteration.
     kernel : 'numpy' (reference) or 'numba' (compiled; default :func:`default_kernel`).
+    energy_check, energy_rtol_per_s, energy_atol_j : the growth sentinel
+        (:class:`~liftsim_ros.physics.energy_balance.BalanceMonitor`, ``self.balance``):
+        'flag' (default), 'reject' or 'off' (module docstring).
     """
 
     def __init__(
@@ -296,8 +333,33 @@ class MidpointStepper(StepperBase):
         max_iter: int = 10,
         min_dt_s: float = 1e-5,
         kernel: str | None = None,
+        energy_check: str = "flag",
+        energy_rtol_per_s: float = 1e-3,
+        energy_atol_j: float = 1e-6,
+        energy_window_s: float = 10.0,
     ):
         super().__init__(model, inputs, t0_s, q0, v0, dt_s, tol, max_iter, min_dt_s, kernel)
+        #: the growth sentinel; its totals are the stepper's health figures (``balance.summary()``).
+        #: Judged over ``energy_window_s`` of steps, gains only (module docstring)
+        self.balance = BalanceMonitor(
+            energy_check, energy_rtol_per_s, energy_atol_j, window_s=energy_window_s, growth_only=True
+        )
+        # mode 'flag': the last step's check waits here (step start t, q, v; midpoint frame, numpy midpoint
+        # assembly; h; end q, v) until :meth:`settle_balance` (called by the next step, or by a caller
+        # that published first); the input frame at the end, once made (:meth:`frame_at`)
+        self._pending: tuple[float, Array, Array, InputFrame, tuple[Matrices, Array] | None, float, Array, Array] | None
+        self._pending = None
+        self._end_frame: InputFrame | None = None
+        # the balance's node at the step start (the previous step's end), numpy (frame, Matrices, bnd0)
+        self._bal_start: tuple[float, tuple[InputFrame, Matrices, Array]] | None = None
+        self._mid_mats: tuple[Matrices, Array] | None = None  # the numpy step's midpoint assembly
+        # compiled: the three nodes' frame blocks, M, C, K, F, bnd0 and states in place (slot 0 the
+        # start, 1 the midpoint, 2 the end), the start valid at _bal_t0; and the balance's own
+        # vertical-damping cache, so the check never changes the steps
+        nv, n_sec = model.n_vert, model.params.n_sections
+        self._bal_t0: float | None = None
+        self._bal_cv = (np.zeros((nv, nv)), np.ones(n_sec), np.zeros(2, dtype=np.int64))
+        self._bufs: list[Array] | None = None
 
     def _stall_message(self, h_s: float) -> str:
         return f"fixed-point iteration did not converge at t = {self.t_s:.6f} s even with h = {h_s:g} s"
@@ -311,15 +373,114 @@ class MidpointStepper(StepperBase):
         """
         fr = self._frame(self.t_s + 0.5 * h_s)
         self.stats.assemblies += 1
+        self._mid_mats = None
+        self.settle_balance()
         result = self._step_numba(fr, h_s) if self._compiled is not None else self._step_numpy(fr, h_s)
         if result is None:
             return NOT_CONVERGED
         q_new, v_new, totals = result
+        if self.balance.mode == "reject":
+            ratio = self._check_balance(self.t_s, self.q, self.v, fr, self._mid_mats, h_s, q_new, v_new)
+            if ratio > 1.0:  # the step's energy is not accounted for: retried smaller
+                return StepOutcome(StepStatus.TOO_INACCURATE, ratio)
+            self.balance.accept()
+        elif self.balance.mode == "flag":
+            self._pending = (self.t_s, self.q, self.v, fr, self._mid_mats, h_s, q_new, v_new)
         self._record_tension(self.t_s + h_s, np.minimum(fr.tension_top_n, fr.tension_bot_n), totals)
         self.last_acc = (v_new - self.v) / h_s
         self.q, self.v = q_new, v_new
         self.t_s += h_s
         return ACCEPTED
+
+    def settle_balance(self) -> None:
+        """Check and book the step whose energy balance is still pending (mode 'flag': a step's check
+        runs when the next step starts or when this is called, so a real-time caller can publish the
+        step's state first and check after). Call it before the inputs change."""
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            self._check_balance(*pending)
+            self.balance.accept()
+
+    def frame_at(self, t_s: float) -> InputFrame:
+        """The input frame at ``t_s``; the one the stepper made for its state's time, if it is that time
+        (the check needs the frame at every step's end, a caller such as the twin's snapshot too)."""
+        fr = self._end_frame
+        if fr is not None and fr.t_s == t_s:
+            return fr
+        fr = self._frame(t_s)
+        self._end_frame = fr
+        return fr
+
+    def resync(self) -> None:
+        """The inputs changed (a new drive plan or sway source): forget the frame kept for :meth:`frame_at`."""
+        self._end_frame = None
+
+    def _check_balance(
+        self, t0: float, q0: Array, v0: Array, frm: InputFrame, mid: tuple[Matrices, Array] | None, h: float,
+        q1: Array, v1: Array,
+    ) -> float:  # fmt: skip
+        """The step's energy balance over its allowance (> 1 counts in mode 'reject'; see
+        :meth:`BalanceMonitor.check`); keeps the end node for the next step's start."""
+        t1 = t0 + h
+        fr1 = self.frame_at(t1)
+        qm, vm = 0.5 * (q0 + q1), 0.5 * (v0 + v1)
+        if self._compiled is None:
+            model = self.model
+            start = self._bal_start[1] if self._bal_start is not None and self._bal_start[0] == t0 else None
+            node0 = start if start is not None else self._numpy_node(self.frame_at(t0))
+            assert mid is not None
+            node_m = (frm, mid[0], mid[1][:, 0])
+            node1 = self._numpy_node(fr1)
+            self._bal_start = (t1, node1)
+            return self.balance.check(model, [node0, node_m, node1], [(q0, v0), (qm, vm), (q1, v1)], h)
+        cm = self._compiled
+        assert cm is not None
+        step_balance = _Compiled.get()[2]
+        w = time.perf_counter()
+        bufs = self._node_bufs(frm)
+        if self._bal_t0 != t0:
+            self._compiled_node(bufs, 0, self.frame_at(t0))
+        self._compiled_node(bufs, 1, frm)
+        self._compiled_node(bufs, 2, fr1)
+        fbs, Ms, Cs, Ks, Fs, bs, qs, vs = bufs
+        qs[0], qs[1], qs[2] = q0, qm, q1
+        vs[0], vs[1], vs[2] = v0, vm, v1
+        slack, res, en, work = step_balance(cm.data, fbs, Ms, Cs, Ks, Fs, bs, qs, vs, h)
+        for buf in bufs[:6]:  # the end is the next step's start
+            buf[0] = buf[2]
+        self._bal_t0 = t1
+        self.stats.kernel_s += time.perf_counter() - w
+        return self.balance.record(None if slack else StepBalance(float(res), float(en), float(work)), h)
+
+    def _numpy_node(self, fr: InputFrame) -> tuple[InputFrame, Matrices, Array]:
+        model = self.model
+        cache = (model._cv, model._cv_lengths)  # the vertical-damping cache: the check never changes the steps
+        mats, bnd = model.matrices(fr)
+        model._cv, model._cv_lengths = cache
+        return fr, mats, bnd[:, 0]
+
+    def _node_bufs(self, fr: InputFrame) -> list[Array]:
+        """The compiled balance's node buffers (allocated at the first step, sized from ``fr``)."""
+        if self._bufs is None:
+            frame_block, assemble, _ = _Compiled.get()
+            cm = self._compiled
+            assert cm is not None
+            fb, xi, car = frame_block(fr)
+            n = self.model.n_dof
+            nb = assemble(cm.data, fb, xi, car, *self._bal_cv)[4].size
+            self._bufs = [np.zeros((3, *fb.shape)), np.zeros((3, n, n)), np.zeros((3, n, n)), np.zeros((3, n, n)),
+                          np.zeros((3, n)), np.zeros((3, nb)), np.zeros((3, n)), np.zeros((3, n))]  # fmt: skip
+        return self._bufs
+
+    def _compiled_node(self, bufs: list[Array], slot: int, fr: InputFrame) -> None:
+        """Assemble the compiled node ``slot`` (0 start, 1 midpoint, 2 end) at ``fr`` into the buffers."""
+        frame_block, assemble, _ = _Compiled.get()
+        cm = self._compiled
+        assert cm is not None
+        fb, xi, car = frame_block(fr)
+        bufs[0][slot] = fb
+        for k, arr in enumerate(assemble(cm.data, fb, xi, car, *self._bal_cv)):
+            bufs[1 + k][slot] = arr
 
     def _non_finite(self, h_s: float) -> NonFiniteStateError:
         return NonFiniteStateError(f"state became non-finite in the step from t = {self.t_s:.6f} s (h = {h_s:g} s)")
@@ -348,6 +509,7 @@ class MidpointStepper(StepperBase):
     def _step_numpy(self, fr: InputFrame, h: float) -> tuple[Array, Array, Array] | None:
         model = self.model
         mats, bnd = model.matrices(fr)
+        self._mid_mats = (mats, bnd)
         M, C, K = mats.M, mats.C, mats.K
         bnd0 = bnd[:, 0]
         A = (2.0 / h) * M + C + (0.5 * h) * K

@@ -274,12 +274,21 @@ class TwinCore:
 
     def set_profile(self, profile: Profile) -> None:
         """A new drive profile from now on (integration that ran ahead is redone)."""
+        self.settle_checks()
         self.inputs.motion = profile
         self._resync()
 
     def set_sway(self, sway: SwaySource) -> None:
+        self.settle_checks()
         self.inputs.sway = sway
         self._resync()
+
+    def settle_checks(self) -> None:
+        """Run the stepper's pending growth check (the midpoint stepper checks a step's energy balance
+        after it, so the live twin can publish first; :meth:`MidpointStepper.settle_balance`)."""
+        settle = getattr(self.stepper, "settle_balance", None)
+        if settle is not None:
+            settle()
 
     def _resync(self) -> None:
         resync = getattr(self.stepper, "resync", None)
@@ -371,6 +380,10 @@ class TwinCore:
         return self._analyser
 
     def frame(self) -> InputFrame:
+        """The input frame at the core's time (the midpoint stepper's own when it made it for its check)."""
+        frame_at = getattr(self.stepper, "frame_at", None)
+        if frame_at is not None:
+            return frame_at(self.stepper.t_s)
         return self.inputs.frame(self.stepper.t_s)
 
     def snapshot(self) -> TwinSnapshot:
