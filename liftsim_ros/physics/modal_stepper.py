@@ -31,13 +31,18 @@ rope) are not integrated: the step is refused with a typed error.
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from liftsim_ros.errors import NonFiniteStateError, SolverFailedError
+from liftsim_ros.errors import NonFiniteStateError, SimulationError, SolverFailedError
 from liftsim_ros.physics.energy_balance import BalanceMonitor, StepBalance
 from liftsim_ros.physics.model import Array, InputFrame, Inputs, Matrices, RopeCarModel
 from liftsim_ros.physics.stepper import NOT_CONVERGED, StepOutcome, StepperBase, StepStatus, check_tension
+
+if TYPE_CHECKING:
+    from liftsim_ros.physics.kernel_frames import FrameData
+    from liftsim_ros.physics.kernel_loop import DriveData, SwayData
 
 
 def _generalized_eigh(K: Array, M: Array) -> tuple[Array, Array]:
@@ -141,8 +146,14 @@ class ModalStepper(StepperBase):
         n, n_slots = model.n_dof, model.n_ext - model.n_dof
         self._no_start = (np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n), np.zeros(n_slots))
         self._modes: Array | None = None  # last reduced eigenvectors (warm start)
+        self._eye = np.eye(n)
+        #: advance_to runs the compiled step loop (physics/kernel_loop.py) where the inputs allow it
+        self.use_compiled_loop = True
+        self._loop_key: tuple[int, int] | None = None
+        self._loop_cache: tuple[DriveData, SwayData] | None = None
+        self._loop_refs: tuple[object, object] | None = None
         # the compiled frames' constants (physics/kernel_frames.py) when the inputs allow them
-        self._frame_data = None
+        self._frame_data: FrameData | None = None
         if self._compiled is not None and hasattr(inputs, "frame_data"):
             self._frame_data = inputs.frame_data()
         if self._compiled is not None:
@@ -432,6 +443,100 @@ class ModalStepper(StepperBase):
         """
         if t_s < self.t_s - 1e-12:
             raise ValueError(f"t_s = {t_s!r}: must not be before the stepper's time {self.t_s!r}")
+        if self._t < t_s - 1e-12 and self.status == "ok" and self._loop_data() is not None:
+            self._advance_compiled(t_s)
         while self._t < t_s - 1e-12:
             self.step()
         self._interpolate(t_s)
+
+    # -- the compiled step loop (physics/kernel_loop.py) ------------------------------------------
+    def _loop_data(self) -> tuple[DriveData, SwayData] | None:
+        """(drive, sway) data of the compiled loop for the current inputs, or None: the per-step path.
+
+        The loop covers the compiled kernel with compiled frames, the drive profiles and sway of
+        :mod:`.kernel_loop` and the balance monitor judging each step alone (``window_s`` 0, both signs).
+        """
+        if not self.use_compiled_loop or self._compiled is None or self._frame_data is None:
+            return None
+        bm = self.balance
+        if getattr(bm, "window_s", 0.0) > 0.0 or getattr(bm, "growth_only", False):
+            return None
+        motion, sway = getattr(self.inputs, "motion", None), getattr(self.inputs, "sway", None)
+        key = (id(motion), id(sway))
+        if self._loop_key != key:
+            from liftsim_ros.physics.kernel_loop import drive_data, sway_data
+
+            dd, sw = drive_data(motion), sway_data(sway)
+            self._loop_cache = None if dd is None or sw is None else (dd, sw)
+            self._loop_key = key
+            self._loop_refs = (motion, sway)  # keep them alive so their ids stay theirs
+        return self._loop_cache
+
+    def _advance_compiled(self, t_s: float) -> None:
+        """Step to (past) ``t_s`` in one compiled call; book what the per-step path books, in its order."""
+        from liftsim_ros.physics import kernel_loop as kl
+
+        cm = self._compiled
+        loop = self._loop_data()
+        assert cm is not None and loop is not None and self._frame_data is not None
+        dd, sw = loop
+        bm = self.balance
+        have_start = self._start_mats is not None
+        start = self._start_mats if self._start_mats is not None else self._no_start
+        modes = self._modes if self._modes is not None else self._eye
+        w = time.perf_counter()
+        code, fl, q, v, a, prev, counters, att, acc, u, quasi, totals, end, have_end = kl.modal_advance(
+            cm.data, self._frame_data, dd, sw, cm.cv, cm.cv_len, cm.cv_state, self._t, self._q, self._v, self._a,
+            self._h, t_s, self.dt_s, self.min_dt_s, self.time_eps_s, self.tol, self.max_iter, self.atol_m,
+            self.rtol, modes, self.warm_modes, self._modes is not None, self.jacobi_tol, self.jacobi_sweeps,
+            ENERGY_MODE_CODES[bm.mode], bm.rtol_per_s, bm.atol_j, start, have_start,
+        )  # fmt: skip
+        self.stats.kernel_s += time.perf_counter() - w
+        st = self.stats
+        for name, k in zip(kl.COUNTERS, counters, strict=True):
+            setattr(st, name, getattr(st, name) + int(k))
+        self._modes = u
+        # replay the bookkeeping: the balance per attempt, the slack log at its changes
+        for row in att:
+            if row[0] >= 0.0:
+                bm.record(StepBalance(float(row[1]), float(row[2]), float(row[3])) if row[0] > 0.0 else None,
+                          float(row[4]))  # fmt: skip
+            if row[5] > 0.0:
+                bm.accept()
+        names = self.model.params.section_names
+        if acc.shape[0]:
+            self.min_tension_n = min(self.min_tension_n, float(fl[4]))
+            last = sum(1 << names.index(nm) for nm in self.slack.slack_now)
+            for t1, mask in acc:
+                m = int(mask)
+                if m != last:
+                    self.slack.update(float(t1), [names[i] for i in range(len(names)) if m >> i & 1])
+                    last = m
+            self._prev = (float(fl[2]), float(fl[3]), prev[0], prev[1], prev[2])
+            self._t, self._q, self._v, self._a = float(fl[0]), q, v, a
+        self._h = float(fl[1])
+        self._start = None
+        self._start_frame = None
+        self._start_mats = end if have_end else None
+        if code == kl.END_REACHED:
+            return
+        self.status = "failed"
+        try:
+            if code == kl.END_NOT_POSITIVE:
+                raise SolverFailedError(
+                    f"tangent stiffness not positive at t = {fl[6]:.6f} s (lowest ω² = {fl[5]:.3g} 1/s²): "
+                    "a rope went slack or the step is too large"
+                )
+            if code == kl.END_NON_FINITE:
+                raise NonFiniteStateError(
+                    f"state became non-finite in the step from t = {fl[5]:.6f} s (h = {fl[6]:g} s)"
+                )
+            if code == kl.END_STALL:
+                raise SolverFailedError(self._stall_message(float(fl[5])))
+            self.status = "ok"
+            self._record_tension(float(fl[5]), quasi, totals)  # raises the slack error
+            raise SolverFailedError(f"compiled step loop ended with code {code}")  # not reached
+        except SimulationError as exc:
+            self.status = "failed"
+            self.message = str(exc)
+            raise

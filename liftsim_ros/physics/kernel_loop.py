@@ -1,0 +1,345 @@
+"""The modal stepper's step loop, compiled (numba): many steps per call, up to an output time.
+
+:meth:`ModalStepper.advance_to <liftsim_ros.physics.modal_stepper.ModalStepper.advance_to>`
+steps one :func:`~liftsim_ros.physics.kernel_steps.modal_step` at a time from Python, and each
+step pays the inputs' sampling, numba's dispatch and the stepper's bookkeeping around it. Here the
+same loop runs inside compiled code: the drive profile (:class:`~.kinematics.SCurveTrip`,
+:class:`~.kinematics.Stationary`, :class:`~.kinematics.TripSequence`) and the sway
+(:class:`~.sway.HarmonicSway`) are sampled as their Python ``sample`` does, the frames come from
+:mod:`.kernel_frames`, and the step-size control is ``StepperBase.step`` with ModalStepper's
+``_first_size`` / ``_retry_size`` / ``_after_accept``, line for line. What Python books per step
+(the energy-balance monitor, the slack log, the smallest tension) comes back as logs that the
+stepper replays in order, so counters, health figures and trajectories are the per-step path's
+(``test/test_kernel_loop.py``: bit-identical). Inputs it does not cover keep the per-step path.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from liftsim_ros.physics.kernel import ROW_TB, ROW_TT, KernelData
+from liftsim_ros.physics.kernel_frames import FrameData, frame_into
+from liftsim_ros.physics.kernel_steps import (
+    CODE_ACCEPTED,
+    CODE_NON_FINITE,
+    CODE_NOT_CONVERGED,
+    CODE_NOT_POSITIVE,
+    modal_step,
+)
+from liftsim_ros.physics.sway import TWO_PI
+
+Array = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+# what ended a call of :func:`modal_advance`
+END_REACHED, END_NOT_POSITIVE, END_NON_FINITE, END_STALL, END_SLACK = range(5)
+# counters returned (int64): the StepperStats fields in this order
+COUNTERS = ("steps", "rejected", "assemblies", "iterations", "force_evaluations", "eigen_updates", "eigen_full")
+# attempt log columns: balance [state, residual, energy, work], h, accepted
+ATT_COLS = 6
+
+
+class DriveData(NamedTuple):
+    """Drive profiles as arrays: trips k = 0.. with phase boundaries ``tb[toff[k]:toff[k+1]]`` (and
+    p, v, a there), jerks ``jk[joff[k]:joff[k+1]]``, start and target; ``starts`` their t0 (a
+    TripSequence's bisection), ``parked`` [0/1, position] for a Stationary profile."""
+
+    starts: Array
+    toff: IntArray
+    joff: IntArray
+    tb: Array
+    p: Array
+    v: Array
+    a: Array
+    jk: Array
+    start: Array
+    target: Array
+    parked: Array
+
+
+class SwayData(NamedTuple):
+    """A harmonic sway: [amp_v, f_v, phase_v, amp_w, f_w, phase_w, ramp_s]."""
+
+    c: Array
+
+
+def drive_data(motion: object) -> DriveData | None:
+    """The compiled form of a drive profile, or None for one it does not cover."""
+    from liftsim_ros.physics.kinematics import SCurveTrip, Stationary, TripSequence
+
+    if type(motion) is Stationary:
+        z, zi = np.zeros(1), np.zeros(2, dtype=np.int64)
+        return DriveData(z, zi, zi, z, z, z, z, z, z, z, np.array([1.0, motion._pos]))
+    if type(motion) is SCurveTrip:
+        trips = [motion]
+    elif type(motion) is TripSequence:
+        trips = list(motion._trips)
+        if any(type(tr) is not SCurveTrip for tr in trips):
+            return None
+    else:
+        return None
+    toff, joff = [0], [0]
+    for tr in trips:
+        toff.append(toff[-1] + len(tr._tb))
+        joff.append(joff[-1] + len(tr._jk))
+    f64 = lambda xs: np.array([x for tr in trips for x in xs(tr)], dtype=np.float64)  # noqa: E731
+    return DriveData(
+        np.array([tr.t0_s for tr in trips], dtype=np.float64),
+        np.array(toff, dtype=np.int64), np.array(joff, dtype=np.int64),
+        f64(lambda tr: tr._tb), f64(lambda tr: tr._p), f64(lambda tr: tr._v), f64(lambda tr: tr._a),
+        f64(lambda tr: tr._jk), np.array([tr._start for tr in trips], dtype=np.float64),
+        np.array([tr._target for tr in trips], dtype=np.float64), np.zeros(2),
+    )  # fmt: skip
+
+
+def sway_data(sway: object) -> SwayData | None:
+    """The compiled form of a sway source, or None for one it does not cover."""
+    from liftsim_ros.physics.sway import HarmonicSway
+
+    if type(sway) is not HarmonicSway:
+        return None
+    return SwayData(
+        np.array(
+            [sway.amp_v_m, sway.freq_v_hz, sway.phase_v_rad, sway.amp_w_m, sway.freq_w_hz, sway.phase_w_rad,
+             sway.ramp_s],
+            dtype=np.float64,
+        )
+    )  # fmt: skip
+
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def drive_sample(dd: DriveData, t: float, out: Array) -> None:
+    """[pos, v, a, jerk] at t into ``out``, as the profile's ``sample``."""
+    if dd.parked[0] != 0.0:
+        out[0], out[1], out[2], out[3] = dd.parked[1], 0.0, 0.0, 0.0
+        return
+    k = max(int(np.searchsorted(dd.starts, t, side="right")) - 1, 0)
+    t0, t1 = dd.toff[k], dd.toff[k + 1]
+    tb = dd.tb[t0:t1]
+    if t >= tb[-1]:
+        out[0], out[1], out[2], out[3] = dd.target[k], 0.0, 0.0, 0.0
+        return
+    if t < tb[0]:
+        out[0], out[1], out[2], out[3] = dd.start[k], 0.0, 0.0, 0.0
+        return
+    i = int(np.searchsorted(tb, t, side="right")) - 1
+    dt = t - tb[i]
+    j = dd.jk[dd.joff[k] + i]
+    a = dd.a[t0 + i]
+    v = dd.v[t0 + i]
+    out[0] = dd.p[t0 + i] + dt * (v + dt * (0.5 * a + dt * j / 6.0))
+    out[1] = v + dt * (a + 0.5 * dt * j)
+    out[2] = a + dt * j
+    out[3] = j
+
+
+@_jit
+def sway_sample(sw: SwayData, t_s: float, res: Array) -> None:
+    """[[S, Ṡ, S̈] in plane, out of plane] at t_s into ``res`` (2, 3), as ``HarmonicSway.sample``."""
+    c = sw.c
+    ramp = c[6]
+    if ramp > 0.0:
+        x = t_s / ramp
+        if x <= 0.0:
+            r, r1, r2 = 0.0, 0.0, 0.0
+        elif x >= 1.0:
+            r, r1, r2 = 1.0, 0.0, 0.0
+        else:
+            x2 = x * x
+            r = x2 * x * (10.0 + x * (-15.0 + 6.0 * x))
+            r1 = 30.0 * x2 * (1.0 - x) * (1.0 - x)
+            r2 = 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
+        r1 /= ramp
+        r2 /= ramp * ramp
+    else:
+        r, r1, r2 = 1.0, 0.0, 0.0
+    for row in range(2):
+        amp, f, ph = c[3 * row], c[3 * row + 1], c[3 * row + 2]
+        w = TWO_PI * f
+        arg = w * t_s + ph
+        g = amp * np.sin(arg)
+        g1 = amp * w * np.cos(arg)
+        g2 = -w * w * g
+        res[row, 0] = r * g
+        res[row, 1] = r1 * g + r * g1
+        res[row, 2] = r2 * g + 2.0 * r1 * g1 + r * g2
+
+
+@_jit
+def _grow(log: Array, n: int) -> Array:
+    if n < log.shape[0]:
+        return log
+    bigger = np.empty((2 * log.shape[0], log.shape[1]))
+    bigger[:n] = log[:n]
+    return bigger
+
+
+@_jit
+def modal_advance(
+    d: KernelData,
+    fd: FrameData,
+    dd: DriveData,
+    sw: SwayData,
+    cv: Array,
+    cv_len: Array,
+    cv_state: IntArray,
+    t: float,
+    q: Array,
+    v: Array,
+    a: Array,
+    h_next: float,
+    t_out: float,
+    dt_s: float,
+    min_dt_s: float,
+    time_eps_s: float,
+    tol: float,
+    max_iter: int,
+    atol: float,
+    rtol: float,
+    U: Array,
+    warm_modes: bool,
+    have_modes: bool,
+    jac_tol: float,
+    jac_sweeps: int,
+    energy_mode: int,
+    energy_rtol_per_s: float,
+    energy_atol_j: float,
+    start: tuple[Array, Array, Array, Array, Array],
+    have_start: bool,
+) -> tuple[
+    int, Array, Array, Array, Array, Array, IntArray, Array, Array, Array, Array, Array,
+    tuple[Array, Array, Array, Array, Array], bool,
+]:  # fmt: skip
+    """``ModalStepper.advance_to(t_out)``'s stepping (not its final interpolation) from the internal state.
+
+    Returns (end code ``END_*``, floats [t, h_next, prev t0, prev h, smallest tension, info 1, info 2],
+    q, v, a, prev (q0, v0, a0) stacked (3, n), counters (``COUNTERS``), attempt log (n_att, ATT_COLS),
+    accepted log [t1, slack bit mask] (n_acc, 2), modes U, quasi-static and total tensions of the last
+    accepted attempt (a slack report), start assembly, have_start). Info: lowest ω² and t_m (not
+    positive), t0 and h (non-finite), the step size (stall), t1 (slack).
+    """
+    n = d.n
+    counters = np.zeros(len(COUNTERS), dtype=np.int64)
+    att = np.empty((64, ATT_COLS))
+    acc = np.empty((64, 2))
+    n_att, n_acc = 0, 0
+    prev = np.empty((3, n))
+    prev[0], prev[1], prev[2] = q, v, a
+    prev_t0, prev_h = np.nan, np.nan
+    t_min = np.inf
+    cars = np.empty((3, 4))
+    sways = np.empty((3, 2, 3))
+    fbs = np.empty((3, 10, d.n_sec))
+    xis = np.empty((3, 2, d.n_sec, 2, 3))
+    cacc = np.empty(3)
+    quasi = np.zeros(d.n_sec)
+    totals = np.zeros(d.n_sec)
+    info1, info2 = 0.0, 0.0
+    err = 0.0
+    sub = 0.0
+    code = END_REACHED
+    while t < t_out - 1e-12 and code == END_REACHED:
+        target = t + dt_s
+        while t < target - time_eps_s:
+            left = target - t
+            sub = min(h_next, left)
+            if left - sub < 0.1 * sub:
+                sub = left
+            while True:
+                tm, t1 = t + 0.5 * sub, t + sub
+                for m in range(3):
+                    tk = t if m == 0 else (tm if m == 1 else t1)
+                    drive_sample(dd, tk, cars[m])
+                    sway_sample(sw, tk, sways[m])
+                    frame_into(fd, cars[m], sways[m], fbs[m], xis[m])
+                    cacc[m] = cars[m, 2]
+                scode, err, q1, v1, a1, iters, lam0, tens, u, how, bal, end = modal_step(
+                    d, fbs, xis, cacc, cv, cv_len, cv_state, q, v, a, sub, tol, max_iter, atol, rtol, U,
+                    warm_modes and have_modes, jac_tol, jac_sweeps, energy_mode, energy_rtol_per_s, energy_atol_j,
+                    start, have_start,
+                )  # fmt: skip
+                counters[2] += 2 if have_start else 3
+                att = _grow(att, n_att)
+                att[n_att, 0:4] = bal
+                att[n_att, 4] = sub
+                att[n_att, 5] = 0.0
+                n_att += 1
+                U = u
+                have_modes = True
+                counters[3] += iters
+                counters[4] += 1 + 2 * iters + (1 if scode == CODE_ACCEPTED else 0)
+                if how >= 0:
+                    counters[5] += 1
+                else:
+                    counters[6] += 1
+                if scode == CODE_NOT_POSITIVE:
+                    code, info1, info2 = END_NOT_POSITIVE, lam0, tm
+                    break
+                if scode == CODE_NON_FINITE:
+                    code, info1, info2 = END_NON_FINITE, t, sub
+                    break
+                if scode == CODE_ACCEPTED:
+                    for i in range(d.n_sec):
+                        quasi[i] = min(fbs[2, ROW_TT, i], fbs[2, ROW_TB, i])
+                        totals[i] = tens[i]
+                    # tension_verdict: the smallest tension and the slack sections
+                    mask = 0
+                    if d.nonlinear:
+                        k = 0
+                        for i in range(d.n_sec):
+                            if totals[i] < totals[k]:
+                                k = i
+                            if totals[i] <= 0.0:
+                                mask |= 1 << i
+                        tk_min = totals[k]
+                        if mask != 0 and not d.slack_clip:
+                            code = END_SLACK
+                            info1 = t1
+                            break
+                    else:
+                        tk_min = quasi[0]
+                        for i in range(1, d.n_sec):
+                            tk_min = min(tk_min, quasi[i])
+                    t_min = min(t_min, tk_min)
+                    att[n_att - 1, 5] = 1.0
+                    acc = _grow(acc, n_acc)
+                    acc[n_acc, 0] = t1
+                    acc[n_acc, 1] = float(mask)
+                    n_acc += 1
+                    # _accept
+                    prev_t0, prev_h = t, sub
+                    prev[0], prev[1], prev[2] = q, v, a
+                    t, q, v, a = t + sub, q1, v1, a1
+                    start = end
+                    have_start = True
+                    break
+                counters[1] += 1
+                have_start = False
+                if scode == CODE_NOT_CONVERGED:
+                    sub = 0.5 * sub
+                else:
+                    sub = sub * max(0.2, 0.9 * err ** (-1.0 / 3.0))
+                if sub < min_dt_s:
+                    code, info1 = END_STALL, sub
+                    break
+            if code != END_REACHED:
+                break
+            counters[0] += 1
+            # _after_accept
+            grow = 2.0 if err == 0.0 else min(2.0, 0.9 * err ** (-1.0 / 3.0))
+            if sub >= h_next * 0.999:
+                h_next = min(dt_s, sub * grow)
+            else:
+                h_next = min(dt_s, h_next, sub * grow)
+    floats = np.array([t, h_next, prev_t0, prev_h, t_min, info1, info2])
+    return (
+        code, floats, q, v, a, prev, counters, att[:n_att].copy(), acc[:n_acc].copy(), U, quasi, totals, start,
+        have_start,
+    )  # fmt: skip
