@@ -22,6 +22,7 @@ from liftsim_ros.physics.config import load_lift_case
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip, Stationary, TripSequence
 from liftsim_ros.physics.modal_stepper import ModalStepper
 from liftsim_ros.physics.sway import CubicModeShape, HarmonicSway, SampledSway
+from liftsim_ros.physics.twin_core import PlanProfile, forecast_trip
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -98,7 +99,8 @@ def test_samplers_equal_python_and_uncovered_inputs_fall_back():
     trip = SCurveTrip.plan(3.0, 180.0, DriveLimits(4.0, 1.0, 1.5), t0_s=1.0)
     seq = TripSequence.through([0.0, 50.0, 20.0], DriveLimits(2.0, 0.8, 1.0), 2.0, 0.0)
     out = np.empty(4)
-    for prof in (trip, seq, Stationary(42.0, 1.0)):
+    plan = PlanProfile.from_profile(trip)
+    for prof in (trip, seq, Stationary(42.0, 1.0), plan, PlanProfile.from_profile(Stationary(7.0))):
         dd = kl.drive_data(prof)
         assert dd is not None
         for t in np.linspace(-1.0, 80.0, 400):
@@ -120,3 +122,21 @@ def test_samplers_equal_python_and_uncovered_inputs_fall_back():
     assert st._loop_data() is None
     st.advance_to(5.0)
     assert st.stats.steps > 0
+
+
+def test_forecast_on_the_loop_equals_per_step():
+    """forecast_trip on a /drive/plan profile (PlanProfile) with a phased harmonic sway: the same worst
+    |V - xi|, when and where, on the compiled loop and per step."""
+    case = _case()
+    trip = SCurveTrip.plan(0.0, case.installation.geometry.travel_m, DriveLimits(4.0, 1.0, 1.2), t0_s=0.5)
+    plan = PlanProfile.from_profile(trip)
+    sway = HarmonicSway(0.5, 0.3, 0.2, 0.25, 0.7, 1.9)
+    res = []
+    for loop in (False, True):
+        ModalStepper.use_compiled_loop = loop
+        try:
+            res.append(forecast_trip(case, sway, plan, 0.0, plan.t_end_s + 5.0, None, None, 11, True))
+        finally:
+            ModalStepper.use_compiled_loop = True
+    for name in ("worst_m", "at_time_s", "at_car_height_m"):
+        np.testing.assert_array_equal(getattr(res[1], name), getattr(res[0], name))

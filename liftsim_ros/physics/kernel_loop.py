@@ -4,7 +4,8 @@
 steps one :func:`~liftsim_ros.physics.kernel_steps.modal_step` at a time from Python, and each
 step pays the inputs' sampling, numba's dispatch and the stepper's bookkeeping around it. Here the
 same loop runs inside compiled code: the drive profile (:class:`~.kinematics.SCurveTrip`,
-:class:`~.kinematics.Stationary`, :class:`~.kinematics.TripSequence`) and the sway
+:class:`~.kinematics.Stationary`, :class:`~.kinematics.TripSequence`, a forecast's
+:class:`~.twin_core.PlanProfile`) and the sway
 (:class:`~.sway.HarmonicSway`) are sampled as their Python ``sample`` does, the frames come from
 :mod:`.kernel_frames`, and the step-size control is ``StepperBase.step`` with ModalStepper's
 ``_first_size`` / ``_retry_size`` / ``_after_accept``, line for line. What Python books per step
@@ -43,10 +44,14 @@ COUNTERS = ("steps", "rejected", "assemblies", "iterations", "force_evaluations"
 ATT_COLS = 6
 
 
+DRIVE_TRIPS, DRIVE_PARKED, DRIVE_PLAN = 0, 1, 2
+
+
 class DriveData(NamedTuple):
-    """Drive profiles as arrays: trips k = 0.. with phase boundaries ``tb[toff[k]:toff[k+1]]`` (and
-    p, v, a there), jerks ``jk[joff[k]:joff[k+1]]``, start and target; ``starts`` their t0 (a
-    TripSequence's bisection), ``parked`` [0/1, position] for a Stationary profile."""
+    """Drive profiles as arrays. ``kind`` [DRIVE_*, position]: trips (SCurveTrip, TripSequence) k = 0..
+    with phase boundaries ``tb[toff[k]:toff[k+1]]`` (and p, v, a there), jerks ``jk[joff[k]:joff[k+1]]``,
+    start and target, ``starts`` their t0 (a TripSequence's bisection); parked (Stationary) at the
+    position; a PlanProfile's knots t, p, v, a in tb, p, v, a and its jerks in jk."""
 
     starts: Array
     toff: IntArray
@@ -58,7 +63,7 @@ class DriveData(NamedTuple):
     jk: Array
     start: Array
     target: Array
-    parked: Array
+    kind: Array
 
 
 class SwayData(NamedTuple):
@@ -70,10 +75,16 @@ class SwayData(NamedTuple):
 def drive_data(motion: object) -> DriveData | None:
     """The compiled form of a drive profile, or None for one it does not cover."""
     from liftsim_ros.physics.kinematics import SCurveTrip, Stationary, TripSequence
+    from liftsim_ros.physics.twin_core import PlanProfile
 
+    z, zi = np.zeros(1), np.zeros(2, dtype=np.int64)
     if type(motion) is Stationary:
-        z, zi = np.zeros(1), np.zeros(2, dtype=np.int64)
-        return DriveData(z, zi, zi, z, z, z, z, z, z, z, np.array([1.0, motion._pos]))
+        return DriveData(z, zi, zi, z, z, z, z, z, z, z, np.array([float(DRIVE_PARKED), motion._pos]))
+    if type(motion) is PlanProfile:
+        f64 = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
+        jk = f64(motion.j) if motion.j.size else z
+        return DriveData(z, zi, zi, f64(motion.t), f64(motion.p), f64(motion.v), f64(motion.a), jk, z, z,
+                         np.array([float(DRIVE_PLAN), 0.0]))  # fmt: skip
     if type(motion) is SCurveTrip:
         trips = [motion]
     elif type(motion) is TripSequence:
@@ -92,7 +103,7 @@ def drive_data(motion: object) -> DriveData | None:
         np.array(toff, dtype=np.int64), np.array(joff, dtype=np.int64),
         f64(lambda tr: tr._tb), f64(lambda tr: tr._p), f64(lambda tr: tr._v), f64(lambda tr: tr._a),
         f64(lambda tr: tr._jk), np.array([tr._start for tr in trips], dtype=np.float64),
-        np.array([tr._target for tr in trips], dtype=np.float64), np.zeros(2),
+        np.array([tr._target for tr in trips], dtype=np.float64), np.array([float(DRIVE_TRIPS), 0.0]),
     )  # fmt: skip
 
 
@@ -117,8 +128,26 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 @_jit
 def drive_sample(dd: DriveData, t: float, out: Array) -> None:
     """[pos, v, a, jerk] at t into ``out``, as the profile's ``sample``."""
-    if dd.parked[0] != 0.0:
-        out[0], out[1], out[2], out[3] = dd.parked[1], 0.0, 0.0, 0.0
+    kind = int(dd.kind[0])
+    if kind == DRIVE_PARKED:
+        out[0], out[1], out[2], out[3] = dd.kind[1], 0.0, 0.0, 0.0
+        return
+    if kind == DRIVE_PLAN:  # PlanProfile.sample
+        tl = dd.tb
+        if t <= tl[0]:
+            out[0], out[1], out[2], out[3] = dd.p[0], 0.0, 0.0, 0.0
+            return
+        k = int(np.searchsorted(tl, t, side="right")) - 1
+        if k >= tl.size - 1:
+            out[0], out[1], out[2], out[3] = dd.p[-1], dd.v[-1], dd.a[-1], 0.0
+            return
+        tau = t - tl[k]
+        j = dd.jk[k]
+        a0, v0 = dd.a[k], dd.v[k]
+        out[0] = dd.p[k] + v0 * tau + 0.5 * a0 * tau * tau + j * tau**3.0 / 6.0
+        out[1] = v0 + a0 * tau + 0.5 * j * tau * tau
+        out[2] = a0 + j * tau
+        out[3] = j
         return
     k = max(int(np.searchsorted(dd.starts, t, side="right")) - 1, 0)
     t0, t1 = dd.toff[k], dd.toff[k + 1]

@@ -107,6 +107,9 @@ class ModalStepper(StepperBase):
     """
 
     time_eps_s = 1e-9  # (summed sub-steps drift by ~1e-12 s)
+    #: advance_to runs the compiled step loop (physics/kernel_loop.py) where the inputs allow it
+    #: (per instance or for the class; False: the per-step path, the loop's reference)
+    use_compiled_loop = True
 
     def __init__(
         self,
@@ -147,8 +150,6 @@ class ModalStepper(StepperBase):
         self._no_start = (np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n), np.zeros(n_slots))
         self._modes: Array | None = None  # last reduced eigenvectors (warm start)
         self._eye = np.eye(n)
-        #: advance_to runs the compiled step loop (physics/kernel_loop.py) where the inputs allow it
-        self.use_compiled_loop = True
         self._loop_key: tuple[int, int] | None = None
         self._loop_cache: tuple[DriveData, SwayData] | None = None
         self._loop_refs: tuple[object, object] | None = None
