@@ -197,3 +197,25 @@ def test_a_request_outside_the_shaft_is_rejected(bad: float) -> None:
     assert host.counts.rejected_requests == 1 and host.pending is None
     level, message, _ = host.status()
     assert level == m.WARN and "/lift/trip_request" in message and "[0, 236.0]" in message
+
+
+def test_run_options_route_trips_through_the_policy_node() -> None:
+    import argparse
+
+    from liftsim_ros.commands import run
+    from liftsim_ros.errors import ConfigError
+
+    p = argparse.ArgumentParser()
+    run.add_arguments(p)
+    args = p.parse_args(["--policy", "threshold", "--policy-params", "{slow_m: 0.05, park_m: 0.1}", "--trips", "60,0"])
+    params = run.build_params(args)
+    assert params["policy"] == {"policy": "threshold", "policy_params": "{slow_m: 0.05, park_m: 0.1}", "gated": False,
+                                "requests": [60.0, 0.0]}  # fmt: skip
+    assert params["drive_profile"]["start_delay_s"] >= 1e6  # the drive runs no script of its own
+    assert "policy" in run.graph_nodes(args)
+    gated = p.parse_args(["--controller", "policy", "--no-monitors"])
+    assert run.build_params(gated)["policy"]["gated"] is True
+    assert run.graph_nodes(gated) == ["building_sway", "drive_profile", "twin", "policy"]
+    assert "example_controller" in run.graph_nodes(p.parse_args(["--controller", "example_controller"]))
+    with pytest.raises(ConfigError, match="policy_params"):
+        run.build_params(p.parse_args(["--policy", "none", "--policy-params", "[1, 2]"]))
