@@ -219,3 +219,36 @@ def test_run_options_route_trips_through_the_policy_node() -> None:
     assert "example_controller" in run.graph_nodes(p.parse_args(["--controller", "example_controller"]))
     with pytest.raises(ConfigError, match="policy_params"):
         run.build_params(p.parse_args(["--policy", "none", "--policy-params", "[1, 2]"]))
+
+
+def test_example_controller_in_its_own_process_drives_the_gated_graph() -> None:
+    """A controller in another process (over DDS, as a user's own node would run) answers every control
+    period and its action reaches the drive: the sway estimate's 0.2 m is above its slow_amplitude_m."""
+    import os
+    import subprocess
+    import sys
+
+    from liftsim_ros.nodes.controller_gate import ControllerGate
+
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain_id(__name__)), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    cmd = [sys.executable, "-m", "liftsim_ros.nodes.example_controller", "--ros-args", "-p", "slow_amplitude_m:=0.05"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        with lockstep("none", extra={"decision_rate_hz": 0.01}) as (g, _node, probe, _req):
+            gate = ControllerGate(g, control_period_s=1.0, dt_s=0.01, answer_timeout_s=90.0)
+            gate.run_until(4.0)
+            assert gate.periods == 4
+            answers = {(m.time_to_ns(a.stamp), a.frame_id) for a in probe.get("/controller/answer")}
+            assert {(m.s_to_ns(k), "example_controller") for k in (1.0, 2.0, 3.0)} <= answers
+            drive = g["drive_profile"]
+            assert run_until(gate, lambda: drive.planner.limits.v_max_m_s == 2.0, 3.0), drive.planner.limits
+            assert 2.0 in [x.data for x in probe.get("/drive/speed_limit")]
+            gate.close()
+    finally:
+        proc.terminate()
+        try:
+            _, err = proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            _, err = proc.communicate()
+    assert proc.returncode in (0, -15), err.decode(errors="replace")[-2000:]
