@@ -65,6 +65,13 @@ def test_loop_equals_per_step_on_a_trip(energy_check):
     times = np.concatenate([np.arange(0.0, 10.0, 0.03), np.arange(10.0, 40.0, 0.7), [trip.t_end_s + 2.0]])
     ref = _same(model, inputs, times, energy_check=energy_check)
     assert ref.stats.steps > 300
+    # all outputs in one call: the same values and output state
+    st = ModalStepper(model, inputs, kernel="numba", energy_check=energy_check)
+    _, one_by_one = _run(model, inputs, times, True, energy_check=energy_check)
+    np.testing.assert_array_equal(st.advance_through(times), one_by_one)
+    assert st.t_s == ref.t_s and np.array_equal(st.q, ref.q) and st.stats.steps == ref.stats.steps
+    with pytest.raises(ValueError, match="ascending"):
+        st.advance_through(np.array([3.0, 2.0]))
 
 
 def test_loop_equals_per_step_trip_sequence_and_warm_modes():

@@ -152,13 +152,9 @@ def _run_stepper_stats(
     model: RopeCarModel, inputs: LiftInputs, t_eval: Array, t_end: float, dt_s: float, kernel: str | None = None
 ) -> tuple[Array, float, StepperStats]:
     stepper = ModalStepper(model, inputs, dt_s=dt_s, kernel=kernel)
-    q = np.empty((t_eval.size, model.n_dof))
     wall = time.perf_counter()
-    for k, t in enumerate(t_eval):
-        stepper.advance_to(float(t))
-        q[k] = stepper.q
-    stepper.advance_to(t_end)
-    return q, time.perf_counter() - wall, stepper.stats
+    out = stepper.advance_through(np.append(t_eval, t_end))  # = advance_to each time in turn
+    return out[:-1, 0], time.perf_counter() - wall, stepper.stats
 
 
 def _phase_split(

@@ -105,12 +105,8 @@ def run_scenario(spec: EnsembleSpec, scenario: SwayScenario, built: tuple[RopeCa
     assert isinstance(trip, SCurveTrip)
     stepper = ModalStepper(model, inputs, kernel=spec.kernel)
     t = np.arange(0.0, trip.t_end_s, spec.out_dt_s)
-    q = np.empty((t.size, model.n_dof))
     wall = time.perf_counter()
-    for k, tk in enumerate(t):
-        stepper.advance_to(float(tk))
-        q[k] = stepper.q
-    stepper.advance_to(trip.t_end_s)
+    q = stepper.advance_through(np.append(t, trip.t_end_s))[:-1, 0]  # = advance_to each time in turn
     wall = time.perf_counter() - wall
     return ScenarioRun(scenario, t, q, stepper.stats.steps, stepper.stats.rejected, trip.t_end_s, wall)
 

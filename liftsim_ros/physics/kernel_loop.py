@@ -211,6 +211,59 @@ def _grow(log: Array, n: int) -> Array:
 
 
 @_jit
+def interpolate(
+    t: float, t0: float, h: float, q0: Array, v0: Array, a0: Array, q1: Array, v1: Array, a1: Array, out: Array
+) -> None:
+    """``ModalStepper._interpolate``: the quintic Hermite through (q, v, a) at both ends of the last step,
+    into ``out`` (3, n) = (q, v, a) at t (same expressions, same order)."""
+    x = (t - t0) / h
+    x2, x3 = x * x, x * x * x
+    x4, x5 = x3 * x, x3 * x * x
+    h00 = 1 - 10 * x3 + 15 * x4 - 6 * x5
+    h10 = x - 6 * x3 + 8 * x4 - 3 * x5
+    h20 = 0.5 * (x2 - 3 * x3 + 3 * x4 - x5)
+    h01 = 10 * x3 - 15 * x4 + 6 * x5
+    h11 = -4 * x3 + 7 * x4 - 3 * x5
+    h21 = 0.5 * (x3 - 2 * x4 + x5)
+    d00 = (-30 * x2 + 60 * x3 - 30 * x4) / h
+    d10 = 1 - 18 * x2 + 32 * x3 - 15 * x4
+    d20 = 0.5 * h * (2 * x - 9 * x2 + 12 * x3 - 5 * x4)
+    d01 = -d00
+    d11 = -12 * x2 + 28 * x3 - 15 * x4
+    d21 = 0.5 * h * (3 * x2 - 8 * x3 + 5 * x4)
+    e00 = (-60 * x + 180 * x2 - 120 * x3) / (h * h)
+    e10 = (-36 * x + 96 * x2 - 60 * x3) / h
+    e20 = 1 - 9 * x + 18 * x2 - 10 * x3
+    e01 = -e00
+    e11 = (-24 * x + 84 * x2 - 60 * x3) / h
+    e21 = 3 * x - 12 * x2 + 10 * x3
+    hh = h * h
+    c10, c20, c11, c21 = h10 * h, h20 * hh, h11 * h, h21 * hh
+    for i in range(q0.size):
+        out[0, i] = h00 * q0[i] + c10 * v0[i] + c20 * a0[i] + h01 * q1[i] + c11 * v1[i] + c21 * a1[i]
+        out[1, i] = d00 * q0[i] + d10 * v0[i] + d20 * a0[i] + d01 * q1[i] + d11 * v1[i] + d21 * a1[i]
+        out[2, i] = e00 * q0[i] + e10 * v0[i] + e20 * a0[i] + e01 * q1[i] + e11 * v1[i] + e21 * a1[i]
+
+
+@_jit
+def _emit(
+    out_t: Array, k: int, t: float, have_prev: bool, prev_t0: float, prev_h: float, prev: Array, q: Array,
+    v: Array, a: Array, out: Array, out_time: Array,
+) -> int:  # fmt: skip
+    """Outputs k.. that the state at t has reached (advance_to's loop would not step for them)."""
+    while k < out_t.size and not (t < out_t[k] - 1e-12):
+        tk = out_t[k]
+        if not have_prev or tk >= t:
+            out[k, 0], out[k, 1], out[k, 2] = q, v, a
+            out_time[k] = t
+        else:
+            interpolate(tk, prev_t0, prev_h, prev[0], prev[1], prev[2], q, v, a, out[k])
+            out_time[k] = tk
+        k += 1
+    return k
+
+
+@_jit
 def modal_advance(
     d: KernelData,
     fd: FrameData,
@@ -224,7 +277,11 @@ def modal_advance(
     v: Array,
     a: Array,
     h_next: float,
-    t_out: float,
+    out_t: Array,
+    have_prev: bool,
+    prev_in: Array,
+    prev_t0: float,
+    prev_h: float,
     dt_s: float,
     min_dt_s: float,
     time_eps_s: float,
@@ -244,14 +301,17 @@ def modal_advance(
     have_start: bool,
 ) -> tuple[
     int, Array, Array, Array, Array, Array, IntArray, Array, Array, Array, Array, Array,
-    tuple[Array, Array, Array, Array, Array], bool,
+    tuple[Array, Array, Array, Array, Array], bool, Array, Array,
 ]:  # fmt: skip
-    """``ModalStepper.advance_to(t_out)``'s stepping (not its final interpolation) from the internal state.
+    """``ModalStepper.advance_to`` for each output time of ``out_t`` (ascending) in turn, from the internal
+    state and the last step (``have_prev``: ``prev_in`` its (q0, v0, a0) stacked, ``prev_t0``, ``prev_h``).
 
-    Returns (end code ``END_*``, floats [t, h_next, prev t0, prev h, smallest tension, info 1, info 2],
+    Returns (end code ``END_*``, floats [t, h_next, prev t0, prev h, smallest tension, info 1, info 2,
+    have_prev, outputs made],
     q, v, a, prev (q0, v0, a0) stacked (3, n), counters (``COUNTERS``), attempt log (n_att, ATT_COLS),
     accepted log [t1, slack bit mask] (n_acc, 2), modes U, quasi-static and total tensions of the last
-    accepted attempt (a slack report), start assembly, have_start). Info: lowest ω² and t_m (not
+    accepted attempt (a slack report), start assembly, have_start, the outputs (n_out, 3, n) = (q, v,
+    a) with their times (n_out,): the dense output ``_interpolate`` gives). Info: lowest ω² and t_m (not
     positive), t0 and h (non-finite), the step size (stall), t1 (slack).
     """
     n = d.n
@@ -259,9 +319,9 @@ def modal_advance(
     att = np.empty((64, ATT_COLS))
     acc = np.empty((64, 2))
     n_att, n_acc = 0, 0
-    prev = np.empty((3, n))
-    prev[0], prev[1], prev[2] = q, v, a
-    prev_t0, prev_h = np.nan, np.nan
+    prev = prev_in.copy()
+    out = np.empty((out_t.size, 3, n))
+    out_time = np.empty(out_t.size)
     t_min = np.inf
     cars = np.empty((3, 4))
     sways = np.empty((3, 2, 3))
@@ -274,7 +334,8 @@ def modal_advance(
     err = 0.0
     sub = 0.0
     code = END_REACHED
-    while t < t_out - 1e-12 and code == END_REACHED:
+    k_out = _emit(out_t, 0, t, have_prev, prev_t0, prev_h, prev, q, v, a, out, out_time)
+    while k_out < out_t.size and code == END_REACHED:
         target = t + dt_s
         while t < target - time_eps_s:
             left = target - t
@@ -345,6 +406,7 @@ def modal_advance(
                     # _accept
                     prev_t0, prev_h = t, sub
                     prev[0], prev[1], prev[2] = q, v, a
+                    have_prev = True
                     t, q, v, a = t + sub, q1, v1, a1
                     start = end
                     have_start = True
@@ -367,8 +429,10 @@ def modal_advance(
                 h_next = min(dt_s, sub * grow)
             else:
                 h_next = min(dt_s, h_next, sub * grow)
-    floats = np.array([t, h_next, prev_t0, prev_h, t_min, info1, info2])
+        if code == END_REACHED:
+            k_out = _emit(out_t, k_out, t, have_prev, prev_t0, prev_h, prev, q, v, a, out, out_time)
+    floats = np.array([t, h_next, prev_t0, prev_h, t_min, info1, info2, 1.0 if have_prev else 0.0, float(k_out)])
     return (
         code, floats, q, v, a, prev, counters, att[:n_att].copy(), acc[:n_acc].copy(), U, quasi, totals, start,
-        have_start,
+        have_start, out, out_time,
     )  # fmt: skip

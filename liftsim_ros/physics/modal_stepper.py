@@ -150,6 +150,7 @@ class ModalStepper(StepperBase):
         self._no_start = (np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n), np.zeros(n_slots))
         self._modes: Array | None = None  # last reduced eigenvectors (warm start)
         self._eye = np.eye(n)
+        self._no_prev = np.zeros((3, n))
         self._loop_key: tuple[int, int] | None = None
         self._loop_cache: tuple[DriveData, SwayData] | None = None
         self._loop_refs: tuple[object, object] | None = None
@@ -445,10 +446,33 @@ class ModalStepper(StepperBase):
         if t_s < self.t_s - 1e-12:
             raise ValueError(f"t_s = {t_s!r}: must not be before the stepper's time {self.t_s!r}")
         if self._t < t_s - 1e-12 and self.status == "ok" and self._loop_data() is not None:
-            self._advance_compiled(t_s)
+            self._advance_compiled(np.array([float(t_s)]))
         while self._t < t_s - 1e-12:
             self.step()
         self._interpolate(t_s)
+
+    def advance_through(self, times_s: Array) -> Array:
+        """:meth:`advance_to` each of the ascending ``times_s`` in turn; their outputs (n, 3, n_dof) = (q, v,
+        last_acc). On the compiled loop one call makes them all (the same values as the calls one by one)."""
+        times = np.ascontiguousarray(times_s, dtype=np.float64)
+        if times.ndim != 1 or np.any(np.diff(times) < 0.0):
+            raise ValueError("times_s: must be a 1-D ascending array")
+        if times.size and times[0] < self.t_s - 1e-12:
+            raise ValueError(f"times_s[0] = {times[0]!r}: must not be before the stepper's time {self.t_s!r}")
+        out = np.empty((times.size, 3, self.model.n_dof))
+        done = 0
+        if times.size and self.status == "ok" and self._loop_data() is not None:
+            res, res_t = self._advance_compiled(times)
+            done = res.shape[0]
+            out[:done] = res
+            if done:
+                self.t_s = float(res_t[done - 1])
+                last = res[done - 1]
+                self.q, self.v, self.last_acc = last[0].copy(), last[1].copy(), last[2].copy()
+        for k in range(done, times.size):
+            self.advance_to(float(times[k]))
+            out[k] = self.q, self.v, self.last_acc
+        return out
 
     # -- the compiled step loop (physics/kernel_loop.py) ------------------------------------------
     def _loop_data(self) -> tuple[DriveData, SwayData] | None:
@@ -473,8 +497,9 @@ class ModalStepper(StepperBase):
             self._loop_refs = (motion, sway)  # keep them alive so their ids stay theirs
         return self._loop_cache
 
-    def _advance_compiled(self, t_s: float) -> None:
-        """Step to (past) ``t_s`` in one compiled call; book what the per-step path books, in its order."""
+    def _advance_compiled(self, times: Array) -> tuple[Array, Array]:
+        """Step to (past) each of ``times`` in one compiled call; book what the per-step path books, in its
+        order. Returns the outputs (k, 3, n) and their times (k,); an error raises as on the per-step path."""
         from liftsim_ros.physics import kernel_loop as kl
 
         cm = self._compiled
@@ -485,10 +510,16 @@ class ModalStepper(StepperBase):
         have_start = self._start_mats is not None
         start = self._start_mats if self._start_mats is not None else self._no_start
         modes = self._modes if self._modes is not None else self._eye
+        if self._prev is not None:
+            p_t0, p_h, p_q, p_v, p_a = self._prev
+            prev_in = np.stack([p_q, p_v, p_a])
+        else:
+            p_t0, p_h, prev_in = 0.0, 0.0, self._no_prev
         w = time.perf_counter()
-        code, fl, q, v, a, prev, counters, att, acc, u, quasi, totals, end, have_end = kl.modal_advance(
+        code, fl, q, v, a, prev, counters, att, acc, u, quasi, totals, end, have_end, out, out_t = kl.modal_advance(
             cm.data, self._frame_data, dd, sw, cm.cv, cm.cv_len, cm.cv_state, self._t, self._q, self._v, self._a,
-            self._h, t_s, self.dt_s, self.min_dt_s, self.time_eps_s, self.tol, self.max_iter, self.atol_m,
+            self._h, times, self._prev is not None, prev_in, p_t0, p_h, self.dt_s, self.min_dt_s, self.time_eps_s,
+            self.tol, self.max_iter, self.atol_m,
             self.rtol, modes, self.warm_modes, self._modes is not None, self.jacobi_tol, self.jacobi_sweeps,
             ENERGY_MODE_CODES[bm.mode], bm.rtol_per_s, bm.atol_j, start, have_start,
         )  # fmt: skip
@@ -519,8 +550,9 @@ class ModalStepper(StepperBase):
         self._start = None
         self._start_frame = None
         self._start_mats = end if have_end else None
+        made = int(fl[8])
         if code == kl.END_REACHED:
-            return
+            return out[:made], out_t[:made]
         self.status = "failed"
         try:
             if code == kl.END_NOT_POSITIVE:
