@@ -24,4 +24,6 @@ twin:
     max_advance_per_tick_s: 0.25 # wall time: one tick integrates at most this much (never holds the executor)
     resync_after_s: 2.0          # wall time: further behind, restart at the clock from the current state (WARN)
     forecast: true               # forecast every new /drive/plan (spawned worker process)
+    forecast_nice: 10            # the forecast worker runs this much nicer (yields a shared core to the 100 Hz tick)
+    energy_check: flag           # live growth sentinel: each step's energy balance, flagged steps WARN (flag | reject | off)
     estimate_wait_s: 3.0         # hold the first forecast this long for building_sway's first estimate

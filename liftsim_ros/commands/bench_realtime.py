@@ -62,6 +62,7 @@ def run_realtime_bench(
     params_dir: str | None = None,
     progress: Callable[[str], None] | None = None,
     low_latency: bool = False,
+    twin_params: dict[str, object] | None = None,
 ) -> dict[str, Any]:
     """Run the live twin for ``duration_s`` (after ``warmup_s``) and return the figures (ms, counts).
 
@@ -72,13 +73,7 @@ def run_realtime_bench(
     """
     import importlib.util
 
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-    from sensor_msgs.msg import JointState
-
-    from liftsim_ros.io import messages as m
     from liftsim_ros.nodes import ros_env
-    from liftsim_ros.nodes.graph import CORE_NODES, Graph
 
     mons = [n for n in MONITORS if monitors and importlib.util.find_spec(f"liftsim_ros.nodes.{n}") is not None]
     params: dict[str, dict[str, object]] = {
@@ -88,6 +83,8 @@ def run_realtime_bench(
         params["twin"] = {"slow_rate_hz": 100.0}
         params["resonance_monitor"] = {"publish_on_input": True}
         params["impact_monitor"] = {"publish_on_input": True}
+    if twin_params:  # overrides of the twin's parameters (e.g. an A/B of forecast_nice or energy_check)
+        params["twin"] = {**params.get("twin", {}), **twin_params}
     if case_path:
         params["*"] = {"case": str(case_path)}
     lock = threading.Lock()
@@ -95,8 +92,56 @@ def run_realtime_bench(
     modal: list[tuple[int, int]] = []
     diags: list[int] = []
     recording = threading.Event()
+    # where the graph's executor thread spends its time: every callback's duration, per node
+    callbacks: dict[str, list[float]] = {}
+    run_handler = ros_env.run_handler
+
+    def timed_handler(handler: Any, node: Any, entity: object) -> BaseException | None:
+        w = time.perf_counter()
+        try:
+            return run_handler(handler, node, entity)
+        finally:
+            if recording.is_set():
+                callbacks.setdefault(node.get_name() if node is not None else "(none)", []).append(
+                    time.perf_counter() - w
+                )
+
+    ros_env.run_handler = timed_handler  # the SupervisedExecutor runs every handler through it
+    try:
+        res = _run_graph(
+            duration_s, params, mons, domain_id, warmup_s, params_dir, progress, lock, sway, modal, diags, recording
+        )
+    finally:
+        ros_env.run_handler = run_handler
+    wall = res["duration_s"]
+    res["callback_share_of_a_core"] = {k: round(sum(v) / wall, 4) for k, v in sorted(callbacks.items())}
+    res["callback_p99_ms"] = {k: round(1e3 * _pct(v, 99), 3) for k, v in sorted(callbacks.items())}
+    res["callbacks_per_s"] = {k: round(len(v) / wall, 1) for k, v in sorted(callbacks.items())}
+    return res
+
+
+def _run_graph(
+    duration_s: float,
+    params: dict[str, dict[str, object]],
+    mons: list[str],
+    domain_id: int | None,
+    warmup_s: float,
+    params_dir: str | None,
+    progress: Callable[[str], None] | None,
+    lock: threading.Lock,
+    sway: list[int],
+    modal: list[tuple[int, int]],
+    diags: list[int],
+    recording: threading.Event,
+) -> dict[str, Any]:
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
 
     from liftsim_ros.commands.run import default_params_dir
+    from liftsim_ros.io import messages as m
+    from liftsim_ros.nodes import ros_env
+    from liftsim_ros.nodes.graph import CORE_NODES, Graph
 
     nodes = [*CORE_NODES, *mons]
     pdir = default_params_dir() if params_dir is None else Path(params_dir)
@@ -154,7 +199,11 @@ def run_realtime_bench(
         comp_mean = (hs.compute_sum_s - comp0) / max(ticks, 1)
         comp_max = hs.compute_max_s
         forecasts = hs.forecasts
+        pub = np.array(timings.pop("publish_at", []), dtype=float)
         dist = {f"tick_{k}_p{q}_ms": 1e3 * _pct(list(v), q) for k, v in sorted(timings.items()) for q in (50, 99)}
+        pub_jitter = np.abs(np.diff(pub) * 1e3 - 10.0) if pub.size > 1 else np.array([])
+        dist["publish_jitter_p50_ms"] = _pct(pub_jitter, 50)  # at the twin, before delivery to the probe
+        dist["publish_jitter_p99_ms"] = _pct(pub_jitter, 99)
         level, message, _ = twin.report()  # type: ignore[attr-defined]
         ex.shutdown(timeout_sec=5.0)
         th.join(timeout=5.0)

@@ -19,7 +19,11 @@ moving_model (true: guides-off model of a travelling car), marker_magnify (10), 
 is faded in so a twin started on a swaying building sees no step); health bounds lag_warn_s
 (0.1) and lag_error_s (1.0); input bounds max_sway_m (5), max_sway_velocity_m_s (10),
 max_sway_acc_m_s2 (50) (a /building/sway/state outside them is dropped and counted);
-restart (true: re-initialise after a solver failure), restart_after_s (1.0); on wall time
+restart (true: re-initialise after a solver failure), restart_after_s (1.0); forecast_nice (10: the
+forecast worker process runs this much nicer, so on a shared core it yields to the tick); energy_check
+(flag: the live stepper's growth sentinel, :class:`~liftsim_ros.physics.stepper.MidpointStepper`, each
+step's energy balance checked after its state is published, flagged steps WARN on the status; reject |
+off); on wall time
 max_advance_per_tick_s (0.25: a tick integrates at most this much, so a catch-up never holds
 the executor; the lag shows instead) and resync_after_s (2.0: further behind, the core is
 restarted at the clock from its current state, counted as ``resyncs`` and WARN for 5 s).
@@ -54,6 +58,7 @@ result is published latched on /twin/forecast.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -101,9 +106,13 @@ _TYPES = {t: MarkerArray if t.endswith("markers") else Imu if t.startswith("/twi
           for t in TWIN_TOPICS}  # fmt: skip
 
 
-def _worker_init() -> None:
-    """Forecast worker: Ctrl-C goes to the whole process group; the parent stops the worker."""
+def _worker_init(nice: int = 0) -> None:
+    """Forecast worker: Ctrl-C goes to the whole process group; the parent stops the worker. ``nice``:
+    raise the worker's niceness by this much, so its seconds of CPU per forecast yield a shared core
+    to the 100 Hz tick (the forecast is background work; the tick is due every 10 ms)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if nice > 0:
+        os.nice(nice)
 
 
 class TwinNode(Node):
@@ -116,7 +125,8 @@ class TwinNode(Node):
             "forecast": True, "estimate_wait_s": 3.0, "start_ramp_s": -1.0, "method": "midpoint",
             "forecast_method": "modal", "lag_warn_s": 0.1, "lag_error_s": 1.0, "max_sway_m": 5.0,
             "max_sway_velocity_m_s": 10.0, "max_sway_acc_m_s2": 50.0, "restart": True, "restart_after_s": 1.0,
-            "max_advance_per_tick_s": 0.25, "resync_after_s": 2.0,
+            "max_advance_per_tick_s": 0.25, "resync_after_s": 2.0, "forecast_nice": 10,
+            "energy_check": "flag",
         })  # fmt: skip
         self.p = p
         settings = TwinOutputSettings(float(p["rate_hz"]), float(p["slow_rate_hz"]), float(p["marker_magnify"]))
@@ -331,8 +341,9 @@ class TwinNode(Node):
         starve the 100 Hz timer of the GIL; spawn, as forking a process with DDS threads is unsafe."""
         if self._executor is None:
             self._executor = ProcessPoolExecutor(
-                max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init
-            )
+                max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init,
+                initargs=(max(0, int(self.p["forecast_nice"])),),
+            )  # fmt: skip
         return self._executor
 
     def destroy_node(self) -> None:
@@ -447,6 +458,7 @@ class TwinNode(Node):
                     w = time.perf_counter()
                     outs = advance_and_tick(core, self.outputs, core.t_s)
                     w2 = time.perf_counter()
+                    hs.sample("publish_at", time.time())  # wall clock of the publish (its jitter, at the source)
                     self.out.send(outs)
                     w3 = time.perf_counter()
                     hs.sample("outputs", w2 - w)
@@ -479,7 +491,8 @@ class TwinNode(Node):
         p = self.p
         self.core = TwinCore(self.case, sway, self.profile, t0, float(p["dt_s"]), int(p["n_points"]),
                              moving=bool(p["moving_model"]), method=str(p["method"]), q0=q0, v0=v0,
-                             vibration_rate_hz=float(p["vibration_rate_hz"]))  # fmt: skip
+                             vibration_rate_hz=float(p["vibration_rate_hz"]),
+                             energy_check=str(p["energy_check"]))  # fmt: skip
         self._core_t0_s = t0
         self.output_health.restart(t_ns)
         return True

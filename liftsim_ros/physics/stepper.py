@@ -591,18 +591,22 @@ def make_stepper(
     v0: Array | None = None,
     dt_s: float | None = None,
     kernel: str | None = None,
+    energy_check: str | None = None,
 ) -> Stepper:
     """A stepper by name: 'modal' (default, dt 0.1 s) or 'midpoint' (dt 0.02 s); ``kernel`` 'numpy' | 'numba'
     (default :func:`default_kernel`). The compiled kernel is warmed up (:func:`warm_up_once`) here, so a
-    twin or forecast that builds its stepper before its loop starts never compiles inside it."""
+    twin or forecast that builds its stepper before its loop starts never compiles inside it. ``energy_check``:
+    the growth sentinel's mode ('reject' | 'flag' | 'off'; default the stepper's own: modal 'reject',
+    midpoint 'flag')."""
+    opts: dict[str, Any] = {} if energy_check is None else {"energy_check": energy_check}
     if (default_kernel() if kernel is None else kernel) == "numba":
         warm_up_once()
     if method == "modal":
         from liftsim_ros.physics.modal_stepper import ModalStepper
 
-        return ModalStepper(model, inputs, t0_s, q0, v0, 0.1 if dt_s is None else dt_s, kernel=kernel)
+        return ModalStepper(model, inputs, t0_s, q0, v0, 0.1 if dt_s is None else dt_s, kernel=kernel, **opts)
     if method == "midpoint":
-        return MidpointStepper(model, inputs, t0_s, q0, v0, 0.02 if dt_s is None else dt_s, kernel=kernel)
+        return MidpointStepper(model, inputs, t0_s, q0, v0, 0.02 if dt_s is None else dt_s, kernel=kernel, **opts)
     raise ValueError(f"method = {method!r}: must be 'modal' or 'midpoint'")
 
 

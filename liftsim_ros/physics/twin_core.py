@@ -21,7 +21,7 @@ import numpy as np
 
 from liftsim_ros.physics.builders import SwaySource, build_lift
 from liftsim_ros.physics.config import LiftCase
-from liftsim_ros.physics.frequency_table import section_frequency_table
+from liftsim_ros.physics.frequency_table import SectionFrequencyTable, section_frequency_table
 from liftsim_ros.physics.galerkin import shape_matrix
 from liftsim_ros.physics.modal_stepper import ModalStepper
 from liftsim_ros.physics.model import PLANES, Array, InputFrame
@@ -229,6 +229,7 @@ class TwinCore:
     moving : the travelling-car (guides-off) model (default: unless the trip is 'stationary').
     vibration_rate_hz : rate of the car-vibration record (:meth:`take_vibration`, >= 256 Hz for
         the ISO 18738-1 weightings; 0 = none), sampled while advancing.
+    energy_check : the stepper's growth sentinel ('reject' | 'flag' | 'off'; None: the stepper's default).
     """
 
     _vib_t_s: float  # the car-vibration grid is recorded up to this time
@@ -246,6 +247,7 @@ class TwinCore:
         q0: Array | None = None,
         v0: Array | None = None,
         vibration_rate_hz: float = 0.0,
+        energy_check: str | None = None,
     ):
         self.case = case
         self.shape = mode_shape_of(case)
@@ -253,7 +255,7 @@ class TwinCore:
             moving = case.scenario.trip.kind != "stationary"
         self._moving = moving
         self.model, self.inputs = build_lift(case, profile, sway, self.shape, moving)
-        self.stepper = make_stepper(self.model, self.inputs, method, t0_s, q0, v0, dt_s)
+        self.stepper = make_stepper(self.model, self.inputs, method, t0_s, q0, v0, dt_s, energy_check=energy_check)
         self.s_points = np.linspace(0.0, 1.0, n_points)
         self._phi = shape_matrix(case.scenario.model.n_modes, self.s_points)
         self.shaft = self.inputs.shaft
@@ -265,6 +267,9 @@ class TwinCore:
         self.n_published = min(4, self.model.params.n_sections)
         self.envelope_m = np.zeros((2, self.n_published, n_points))
         self._analyser: FrequencyAnalyser | None = None
+        self._freq_table: SectionFrequencyTable | None = None  # section_frequency_table(case), on first use
+        self._modal_index: Array | None = None
+        self._sec_index = np.arange(self.n_published)[None, :]
         self._init_vibration(float(vibration_rate_hz), t0_s)
 
     # -- inputs -----------------------------------------------------------
@@ -394,20 +399,23 @@ class TwinCore:
         nm = model.params.n_modes
         n_sec = self.n_published
         rel, absolute, z = self._relative(fr)
-        np.maximum(self.envelope_m, np.abs(rel), out=self.envelope_m)
-        k = np.argmax(np.abs(rel), axis=2)
-        worst = np.take_along_axis(np.abs(rel), k[..., None], axis=2)[..., 0]
-        worst_z = z[np.arange(n_sec)[None, :], k]
+        abs_rel = np.abs(rel)
+        np.maximum(self.envelope_m, abs_rel, out=self.envelope_m)
+        k = np.argmax(abs_rel, axis=2)
+        worst = abs_rel.max(axis=2)
+        worst_z = z[self._sec_index, k]
         radial = np.sqrt(rel[0] ** 2 + rel[1] ** 2).max(axis=1)
-        modal = np.stack(
-            [st.q[model.lat_base[p] : model.lat_base[p] + n_sec * nm].reshape(n_sec, nm) for p in range(2)]
-        )
-        modal_rate = np.stack(
-            [st.v[model.lat_base[p] : model.lat_base[p] + n_sec * nm].reshape(n_sec, nm) for p in range(2)]
-        )
+        if self._modal_index is None:  # the published sections' lateral modal DOFs, (2, n_sec, N)
+            self._modal_index = np.array(
+                [np.arange(model.lat_base[p], model.lat_base[p] + n_sec * nm).reshape(n_sec, nm) for p in range(2)]
+            )
+        modal = st.q[self._modal_index]
+        modal_rate = st.v[self._modal_index]
         # the model's own eigenfrequencies at the car height: the resonance map's computation, tabulated
         # along the travel once per case (physics/frequency_table.py), car parked
-        freq = section_frequency_table(self.case).hz(float(fr.car[0]))[:, :n_sec, :nm]
+        if self._freq_table is None:
+            self._freq_table = section_frequency_table(self.case)
+        freq = self._freq_table.hz(float(fr.car[0]))[:, :n_sec, :nm]
         vert = st.q[model.vert_base : model.vert_base + model.n_vert].copy()
         acc = self._car_acceleration(fr)
         return TwinSnapshot(
