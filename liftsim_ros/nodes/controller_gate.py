@@ -5,8 +5,10 @@ its clock reaches a multiple of ``control_period_s`` (and the graph has caught u
 for every step), publishes ``/controller/step`` (``std_msgs/Header``, stamp = that instant) and
 does not step on until ``controllers`` distinct controllers (``frame_id`` = their names) have
 published ``/controller/answer`` with that stamp. A controller node therefore drives the graph
-on sim time: it may take as long as it needs to decide (wall time), and it always acts on the
-observations of the instant it answers for.
+on sim time: it may take as long as it needs to decide (wall time) while the graph stands still.
+The request goes out after the graph has caught up with the instant, so the observations published
+for it were sent before the request (a subscriber sees them first in practice; DDS orders nothing
+across topics, so a controller that must be sure compares their stamps with the request's).
 
 The protocol, for a user's own rclpy node (:mod:`liftsim_ros.nodes.example_controller` is a
 complete one):
