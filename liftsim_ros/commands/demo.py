@@ -289,4 +289,4 @@ MAX_WAIT_S = 600.0  # a lock-step step may wait this long (wall s) for the twin'
 def _sim_time() -> list[Any]:
     from rclpy.parameter import Parameter
 
-    return [Parameter("use_sim_time", value=True)]
+    return [Parameter("use_sim_time", value=True), Parameter("start_type_description_service", value=False)]

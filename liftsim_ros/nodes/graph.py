@@ -49,7 +49,7 @@ from typing import Any
 import rclpy
 from rclpy.clock_type import ClockType
 from rclpy.context import Context
-from rclpy.event_handler import QoSEventHandler
+from rclpy.event_handler import EventHandler
 from rclpy.executors import ShutdownException, TimeoutException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -99,7 +99,8 @@ class Graph:
     param_files : ROS params files (``<node>: ros__parameters: ...``).
     domain_id : DDS domain of this graph's context (None: ``ROS_DOMAIN_ID``).
     parameter_services : False: nodes are created without their parameter services
-        (``start_parameter_services=False``; parameters still come from files and overrides).
+        (``start_parameter_services=False``; parameters still come from files and overrides)
+        and without the ``~/get_type_description`` service.
     background : False: :meth:`start` does not spin; the caller drives the executor
         (:meth:`spin_once`, or a :class:`LockstepClock`, which then runs in process).
     """
@@ -128,6 +129,10 @@ class Graph:
         self._thread: threading.Thread | None = None
         self.thread_error = ""  # why the background thread ended, if it died
         self._closing = False  # set by shutdown(): errors of the spinning thread are then expected
+        self.direct = True  # spin_once through ros_env.DirectDispatch (False: always the rclpy executor)
+        self.drop_qos_events = False  # set by a LockstepClock in process: see _drop_qos_event_handlers
+        self.clock_ns: int | None = None  # the nodes' clock when a LockstepClock in process sets it
+        self._dispatch: ros_env.DirectDispatch | None = None
 
     # -- lifecycle -------------------------------------------------------------------
     def start(self) -> Graph:
@@ -154,11 +159,23 @@ class Graph:
         return self._thread is not None and self._thread.is_alive()
 
     def spin_once(self, timeout_s: float | None) -> bool:
-        """Run one ready callback in the calling thread (graphs with ``background=False``).
+        """Run ready callbacks in the calling thread (graphs with ``background=False``).
 
-        Waits up to ``timeout_s`` (None: forever) for one; True if a callback ran.
+        Waits up to ``timeout_s`` (None: forever) once; True if a callback ran. With
+        :attr:`direct` (the default) every callback ready after that wait runs, through
+        :class:`~liftsim_ros.nodes.ros_env.DirectDispatch`; a graph it cannot serve (services,
+        clients, other waitables) falls back to the rclpy executor, one callback per call.
         """
         assert self.executor is not None and not self.spinning, "only for a graph started with background=False"
+        if self.direct:
+            if self._dispatch is None:
+                self._dispatch = ros_env.DirectDispatch(
+                    lambda: list(self.nodes.values()), self.context, prepare=self._prepare_node
+                )
+            self._dispatch.ros_ns = self.clock_ns
+            ran = self._dispatch.spin(timeout_s)
+            if ran is not None:
+                return ran
         try:
             handler, entity, node = self.executor.wait_for_ready_callbacks(timeout_sec=timeout_s)
         except (TimeoutException, ShutdownException):
@@ -166,9 +183,15 @@ class Graph:
         ros_env.run_handler(handler, node, entity)  # a callback's exception is caught and reported there
         return True
 
+    def _prepare_node(self, node: Node) -> None:
+        if self.drop_qos_events:
+            _drop_qos_event_handlers(node)
+
     def node_kwargs(self, name: str) -> dict[str, Any]:
         """Keyword arguments for a node created in this graph (context and parameter overrides)."""
         values = {"use_sim_time": self.use_sim_time, **self.params.get("*", {}), **self.params.get(name, {})}
+        if not self.parameter_services:  # nor the ~/get_type_description service
+            values.setdefault("start_type_description_service", False)
         kw: dict[str, Any] = {
             "context": self.context,
             "parameter_overrides": [Parameter(k, value=v) for k, v in values.items()],
@@ -232,6 +255,9 @@ class Graph:
     def shutdown(self) -> None:
         """Stop spinning, destroy every node, shut the context down (safe to call twice)."""
         self._closing = True  # an entity destroyed under a still-spinning executor is not an error now
+        if self._dispatch is not None:
+            self._dispatch.close()  # releases the handles it holds, so the nodes can be destroyed
+            self._dispatch = None
         if self.executor is not None:
             self.executor.shutdown(timeout_sec=30.0)
         if self._thread is not None:
@@ -371,7 +397,7 @@ def _drop_qos_event_handlers(node: Node) -> None:
         if not handlers:
             continue
         for h in list(handlers):
-            if isinstance(h, QoSEventHandler):
+            if isinstance(h, EventHandler):  # (not QoSEventHandler: a deprecated subclass nothing creates)
                 node.remove_waitable(h)
                 handlers.remove(h)
                 h.destroy()
@@ -428,6 +454,7 @@ class LockstepClock:
                     node.destroy_subscription(sub)
             _drop_qos_event_handlers(node)
             self._clocks[id(node)] = node.get_clock()
+        self.graph.drop_qos_events = True  # also those of endpoints created later (the recorder's)
 
     def _waiting(self) -> list[str]:
         if not self.in_process:
@@ -455,10 +482,11 @@ class LockstepClock:
             clk.set_ros_time_override(now)  # wakes the executor for the timers now due
         self._pub.publish(msg)
         g = self.graph
+        g.clock_ns = self.t_ns
         deadline = time.monotonic() + self.max_wait_s
-        # always the same timeout: rclpy keeps the batch of ready callbacks of one wait only while the
-        # arguments stay the same (a different timeout would throw the rest away and wait again). What is
-        # still pending when the graph is ready (recorder deliveries, monitor timers) runs in the next step.
+        # each spin_once waits once and runs every callback ready then (DirectDispatch); readiness is
+        # checked after each batch. (On the rclpy fallback, one callback per call: keep the timeout the
+        # same, rclpy keeps the rest of a wait's batch only while its arguments do not change.)
         while self._waiting():
             if not g.spin_once(timeout_s=self.resend_s) and time.monotonic() > deadline:
                 raise self._timeout()

@@ -14,6 +14,9 @@
   when it has a :class:`StatusReporter`, and as ``liftsim/<node>/callbacks``), and the
   executor keeps serving every node. Every completed callback is a heartbeat
   (:attr:`CallbackFaults.last_callback_mono`) for the graph's watchdog.
+  :class:`DirectDispatch` is the lean in-process alternative a lock-step graph uses (one
+  wait set kept across waits, callbacks called directly through :func:`run_callback`,
+  the same boundary).
 """
 
 from __future__ import annotations
@@ -185,7 +188,10 @@ def faults(node: Node) -> CallbackFaults:
 
 
 def _where(entity: object) -> str:
-    topic = getattr(entity, "topic_name", None)
+    try:
+        topic = getattr(entity, "topic_name", None)
+    except Exception:  # destroyed by its own callback (InvalidHandle)
+        topic = None
     if topic:
         return f"subscription {topic}"
     cb = getattr(entity, "callback", None)
@@ -211,23 +217,46 @@ def record_fault(node: Node, exc: BaseException, where: str) -> None:
         pass
 
 
+def _heartbeat(node: Node, ros_ns: int | None) -> None:
+    rec = faults(node)
+    rec.callbacks += 1
+    rec.last_callback_mono = time.monotonic()
+    if ros_ns is not None:
+        rec.last_callback_ros_ns = ros_ns
+        return
+    try:
+        rec.last_callback_ros_ns = now_ns(node)
+    except Exception:
+        pass
+
+
 def run_handler(handler: Any, node: Node | None, entity: object) -> BaseException | None:
     """Run one executor handler (rclpy Task) at the node boundary; returns the exception it raised, caught."""
     handler()
     exc = handler.exception()
     if node is not None:
-        rec = faults(node)
-        rec.callbacks += 1
-        rec.last_callback_mono = time.monotonic()
-        try:
-            rec.last_callback_ros_ns = now_ns(node)
-        except Exception:
-            pass
+        _heartbeat(node, None)
     if exc is None:
         return None
     if node is None:
         raise exc
     record_fault(node, exc, _where(entity))
+    return exc
+
+
+def run_callback(
+    callback: Callable[..., Any], args: tuple[Any, ...], node: Node, entity: object, ros_ns: int | None = None
+) -> BaseException | None:
+    """:func:`run_handler` for a callback called directly (:class:`DirectDispatch`): same boundary, same
+    heartbeat (``ros_ns``: the node's clock if the caller knows it, else read from the node)."""
+    try:
+        callback(*args)
+        exc: Exception | None = None
+    except Exception as e:  # the node boundary (KeyboardInterrupt and SystemExit go through)
+        exc = e
+    _heartbeat(node, ros_ns)
+    if exc is not None:
+        record_fault(node, exc, _where(entity))
     return exc
 
 
@@ -248,6 +277,205 @@ class SupervisedExecutor(SingleThreadedExecutor):
         except (ShutdownException, TimeoutException, ConditionReachedException):
             return
         run_handler(handler, node, entity)
+
+
+class DirectDispatch:
+    """Runs the timers, subscriptions and guard conditions of a set of nodes in the calling thread,
+    without rclpy's executor machinery: what a lock-step clock in process needs (``nodes.graph``).
+
+    rclpy's executor rebuilds its wait set from every entity of every node on each wait (a context
+    manager per handle, a filter per entity list) and wraps each callback in a Task and a coroutine;
+    in the demo's graph that was most of the executor thread. Here the wait set is built once and
+    kept while the nodes' entities stay the same (checked by identity before each wait: a recorder
+    subscribing to a new topic, a destroyed subscription, a new timer rebuild it), the handles stay
+    entered (in use) meanwhile, and a ready entity's callback is called directly through
+    :func:`run_callback` (the same node boundary and heartbeat as :func:`run_handler`). Order
+    within one wait is rclpy's: node by node, its timers, then subscriptions, then guard conditions.
+
+    :attr:`supported` is False (:meth:`spin` returns None, :attr:`why_not` says why) for a graph
+    this does not serve (services, clients, other waitables such as QoS event handlers, coroutine
+    callbacks, timer callbacks that take a TimerInfo); the caller then uses the rclpy executor.
+    ``prepare(node)`` (optional) may remove entities first (the lock-step drops QoS event handlers).
+    :attr:`ros_ns` (set by the caller: the lock-step time) is the heartbeat's clock reading; None
+    reads each node's clock.
+    """
+
+    def __init__(self, nodes: Callable[[], list[Node]], context: Any, prepare: Callable[[Node], None] | None = None):
+        self._nodes = nodes
+        self._prepare = prepare  # called on every node when the entities changed, before the rebuild
+        self._context = context
+        self._key: tuple[int, ...] | None = None
+        self._stack: Any = None
+        self._wait_set: Any = None
+        self._timers: list[tuple[Node, Any]] = []
+        self._subs: list[tuple[Node, Any, bool]] = []  # (node, subscription, callback takes MessageInfo)
+        self._guards: list[tuple[Node, Any]] = []
+        self._order: list[tuple[int, int]] = []  # (kind 0 timer / 1 sub / 2 guard, index), rclpy's order
+        self.supported = True
+        self.why_not = ""
+        self.ros_ns: int | None = None
+        self.rebuilds = 0
+        self.waits = 0
+        self.callbacks = 0
+
+    def _entity_key(self, nodes: list[Node]) -> tuple[int, ...]:
+        key: list[int] = []
+        for n in nodes:
+            key.append(id(n))
+            key.extend(map(id, n._timers))
+            key.append(-1)
+            key.extend(map(id, n._subscriptions))
+            key.append(-2)
+            key.extend(map(id, n._guards))
+            key.append(-3)
+            key.extend(map(id, n.waitables))
+            key.append(len(n._clients) + len(n._services))
+        return tuple(key)
+
+    @staticmethod
+    def _counts(nodes: list[Node]) -> tuple[int, ...]:
+        return tuple(len(n._timers) + 1000 * len(n._subscriptions) + 1000000 * len(n._guards) for n in nodes)
+
+    def _alive(self, kind: int, i: int) -> bool:
+        if kind == 0:
+            node, ent = self._timers[i]
+            return ent in node._timers
+        if kind == 1:
+            node, ent, _ = self._subs[i]
+            return ent in node._subscriptions
+        node, ent = self._guards[i]
+        return ent in node._guards
+
+    def _rebuild(self, nodes: list[Node], key: tuple[int, ...]) -> None:
+        import inspect
+        from contextlib import ExitStack
+
+        from rclpy import _rclpy_pybind11 as _rclpy  # type: ignore[attr-defined]
+        from rclpy.subscription import Subscription
+        from rclpy.timer import TimerInfo
+
+        self.close()
+        self._key = key
+        self.rebuilds += 1
+        why = []
+        for n in nodes:
+            if list(n.waitables):
+                why.append(f"{n.get_name()}: waitables {[type(w).__name__ for w in n.waitables]}")
+            if n._clients or n._services:
+                why.append(f"{n.get_name()}: {len(n._clients)} clients, {len(n._services)} services")
+            for ent in [*n._timers, *n._subscriptions, *n._guards]:
+                cb = getattr(ent, "callback", None)
+                if cb is not None and inspect.iscoroutinefunction(cb):
+                    why.append(f"{n.get_name()}: coroutine callback {cb!r}")
+            for tmr in n._timers:
+                if tmr.callback is not None and any(
+                    prm.annotation is TimerInfo for prm in inspect.signature(tmr.callback).parameters.values()
+                ):
+                    why.append(f"{n.get_name()}: timer callback takes TimerInfo")
+        self.supported, self.why_not = not why, "; ".join(why)
+        if why:
+            return
+        stack = ExitStack()
+        self._timers, self._subs, self._guards, self._order = [], [], [], []
+        try:
+            for n in nodes:
+                for tmr in n._timers:
+                    stack.enter_context(tmr.handle)
+                    self._order.append((0, len(self._timers)))
+                    self._timers.append((n, tmr))
+                for sub in n._subscriptions:
+                    stack.enter_context(sub.handle)
+                    self._order.append((1, len(self._subs)))
+                    self._subs.append((n, sub, sub._callback_type is not Subscription.CallbackType.MessageOnly))
+                for gc in n._guards:
+                    stack.enter_context(gc.handle)
+                    self._order.append((2, len(self._guards)))
+                    self._guards.append((n, gc))
+            stack.enter_context(self._context.handle)
+            self._wait_set = _rclpy.WaitSet(
+                len(self._subs), len(self._guards), len(self._timers), 0, 0, 0, self._context.handle
+            )
+        except BaseException:
+            stack.close()
+            self._timers, self._subs, self._guards, self._order = [], [], [], []
+            raise
+        self._stack = stack
+
+    def spin(self, timeout_s: float | None) -> bool | None:
+        """Wait up to ``timeout_s`` (None: forever; 0: not at all) and run every callback that was
+        ready after that one wait. True if one ran; None (nothing done) if :attr:`supported` is False."""
+        nodes = self._nodes()
+        key = self._entity_key(nodes)
+        if key != self._key:
+            if self._prepare is not None:
+                for n in nodes:
+                    self._prepare(n)
+                key = self._entity_key(nodes)
+            self._rebuild(nodes, key)
+        if not self.supported:
+            return None
+        ws = self._wait_set
+        ws.clear_entities()
+        for _, tmr in self._timers:
+            ws.add_timer(tmr.handle)
+        for _, sub, _ in self._subs:
+            ws.add_subscription(sub.handle)
+        for _, gc in self._guards:
+            ws.add_guard_condition(gc.handle)
+        ws.wait(-1 if timeout_s is None else max(0, round(timeout_s * 1e9)))
+        self.waits += 1
+        if not self._context.ok():
+            raise ShutdownException()
+        timers_ready = set(ws.get_ready_entities("timer")) if self._timers else set()
+        subs_ready = set(ws.get_ready_entities("subscription")) if self._subs else set()
+        guards_ready = set(ws.get_ready_entities("guard_condition")) if self._guards else set()
+        ran = 0
+        ros_ns = self.ros_ns
+        counts = self._counts(nodes)
+        changed = False  # a callback destroyed or created entities: skip the destroyed ones
+        for kind, i in self._order:
+            if not changed and ran and self._counts(nodes) != counts:
+                changed = True
+            if changed and not self._alive(kind, i):
+                continue
+            if kind == 0:
+                node, tmr = self._timers[i]
+                if tmr.handle.pointer not in timers_ready or not tmr.handle.is_timer_ready():
+                    continue
+                try:
+                    tmr.handle.call_timer_with_info()
+                except Exception:  # cancelled in the meantime (TimerCancelledError)
+                    continue
+                if tmr.callback is not None:
+                    run_callback(tmr.callback, (), node, tmr, ros_ns)
+                    ran += 1
+            elif kind == 1:
+                node, sub, with_info = self._subs[i]
+                if sub.handle.pointer not in subs_ready:
+                    continue
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    continue
+                run_callback(sub.callback, taken if with_info else (taken[0],), node, sub, ros_ns)
+                ran += 1
+            else:
+                node, gc = self._guards[i]
+                if gc.handle.pointer not in guards_ready:
+                    continue
+                gc._executor_triggered = False
+                if gc.callback is not None:
+                    run_callback(gc.callback, (), node, gc, ros_ns)
+                    ran += 1
+        self.callbacks += ran
+        return ran > 0
+
+    def close(self) -> None:
+        """Release the handles (their entities can then be destroyed) and the wait set."""
+        self._wait_set = None
+        if self._stack is not None:
+            self._stack.close()
+            self._stack = None
+        self._key = None
 
 
 class _FaultReporter:
@@ -338,6 +566,7 @@ class StatusReporter:
 __all__ = [
     "FAULT_HOLD_S",
     "CallbackFaults",
+    "DirectDispatch",
     "StatusReporter",
     "SupervisedExecutor",
     "Ticker",
@@ -350,6 +579,7 @@ __all__ = [
     "now_ns",
     "qos",
     "record_fault",
+    "run_callback",
     "run_handler",
     "topic_qos",
     "uses_sim_time",

@@ -71,6 +71,9 @@ class FrequencyAnalyser:
         # sling have their sheave fall's length and tension, so its frequencies to O(m w²/T))
         self.section_names = self.free.params.section_names[:4]
         self.n_modes = case.scenario.model.n_modes
+        # parked section frequencies by (height, n): a pure function of the case, asked again for the
+        # same heights on every replan (the resonance monitor's planned crossings, whole metres)
+        self._parked_hz: dict[tuple[float, int], Array] = {}
 
     def _frame(self, height_m: float, speed_m_s: float) -> InputFrame:
         self.shaft.check_car_height(height_m, "car_height_m")
@@ -88,8 +91,18 @@ class FrequencyAnalyser:
         return _eig_hz(mats.M[ix], C, mats.K[ix], n)
 
     def section_hz(self, height_m: float, speed_m_s: float = 0.0, n: int | None = None) -> Array:
-        """Uncoupled rope frequencies, shape ``(2, 4, n)``: plane, section, mode (ends held)."""
+        """Uncoupled rope frequencies, shape ``(2, 4, n)``: plane, section, mode (ends held).
+        Parked (``speed_m_s`` 0) results are memoised per height (a copy is returned)."""
         n = n or self.n_modes
+        if speed_m_s == 0.0:
+            key = (float(height_m), n)
+            hit = self._parked_hz.get(key)
+            if hit is None:
+                hit = self._parked_hz[key] = self._section_hz(height_m, 0.0, n)
+            return hit.copy()
+        return self._section_hz(height_m, speed_m_s, n)
+
+    def _section_hz(self, height_m: float, speed_m_s: float, n: int) -> Array:
         fr = self._frame(height_m, speed_m_s)
         nm = self.n_modes
         out = np.zeros((2, 4, n))
