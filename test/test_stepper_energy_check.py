@@ -166,3 +166,23 @@ def test_window_sums_residuals_and_counts_gains_only():
     assert max(feed(loss, [-5 * allowed] * 50)) == 0.0 and loss.flagged == 0
     with pytest.raises(ValueError, match="energy_window_s"):
         BalanceMonitor("flag", window_s=-1.0)
+
+
+def test_a_new_plan_mid_run_is_not_flagged():
+    """A plan that arrives while the core runs (the live twin's /drive/plan) changes the inputs from now on:
+    the pending check is settled under the old inputs and the next one starts from the new ones."""
+    from liftsim_ros.physics.kinematics import Stationary
+
+    case, sway, _ = _case_sway_trip()
+    core = TwinCore(case, sway, Stationary(0.0), 0.0, 0.02, method="midpoint", moving=True)
+    for k in range(1, 301):
+        core.advance_to(k * TICK_S)
+        core.snapshot()
+    trip = SCurveTrip.plan(0.0, 60.0, DriveLimits(4.0, 1.0, 1.0), t0_s=core.t_s + 0.5)
+    core.set_profile(PlanProfile.from_profile(trip))
+    for k in range(301, round((trip.t_end_s + 2.0) / TICK_S)):
+        core.advance_to(k * TICK_S)
+        core.snapshot()
+    level, message, values = TwinHealth().status(core, 0.0)
+    assert values["energy_balance_steps_checked"] == core.stepper.stats.steps
+    assert values["energy_balance_steps_flagged"] == 0 and level == OK, message

@@ -412,8 +412,11 @@ class MidpointStepper(StepperBase):
         return fr
 
     def resync(self) -> None:
-        """The inputs changed (a new drive plan or sway source): forget the frame kept for :meth:`frame_at`."""
+        """The inputs changed (a new drive plan or sway source): forget the frame kept for :meth:`frame_at`
+        and the balance's start node (made from the old inputs; the next check assembles it anew)."""
         self._end_frame = None
+        self._bal_start = None
+        self._bal_t0 = None
 
     def _check_balance(
         self, t0: float, q0: Array, v0: Array, frm: InputFrame, mid: tuple[Matrices, Array] | None, h: float,
