@@ -36,6 +36,19 @@ def _pct(x: Sequence[float] | np.ndarray, q: float) -> float:
     return float(np.percentile(np.asarray(x, dtype=float), q)) if len(x) else float("nan")
 
 
+def _thread_cpu_s(tid: int | None) -> float | None:
+    """CPU seconds (user + system) of one thread of this process, from /proc (None where unavailable)."""
+    if tid is None:
+        return None
+    try:
+        fields = Path(f"/proc/self/task/{tid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    import os
+
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime (fields 14, 15)
+
+
 def _covering(stamps: np.ndarray, recv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sorted output stamps and, for each, the earliest arrival among outputs with stamp >= it."""
     order = np.argsort(stamps, kind="stable")
@@ -115,6 +128,7 @@ def run_realtime_bench(
         ros_env.run_handler = run_handler
     wall = res["duration_s"]
     res["callback_share_of_a_core"] = {k: round(sum(v) / wall, 4) for k, v in sorted(callbacks.items())}
+    res["callbacks_share_sum"] = round(sum(sum(v) for v in callbacks.values()) / wall, 4)
     res["callback_p99_ms"] = {k: round(1e3 * _pct(v, 99), 3) for k, v in sorted(callbacks.items())}
     res["callbacks_per_s"] = {k: round(len(v) / wall, 1) for k, v in sorted(callbacks.items())}
     return res
@@ -187,6 +201,8 @@ def _run_graph(
         hs.compute_max_s = 0.0
         timings = getattr(hs, "timings", {})
         timings.clear()
+        graph_tid = next((t.native_id for t in threading.enumerate() if t.name == "liftsim-graph"), None)
+        cpu0 = _thread_cpu_s(graph_tid)
         recording.set()
         t0 = time.monotonic()
         while time.monotonic() - t0 < duration_s:
@@ -194,6 +210,7 @@ def _run_graph(
             if progress is not None:
                 progress(f"realtime bench: {time.monotonic() - t0:5.1f} / {duration_s:.0f} s")
         recording.clear()
+        cpu1 = _thread_cpu_s(graph_tid)
         wall = time.monotonic() - t0
         missed, ticks = hs.missed - missed0, hs.ticks - ticks0
         comp_mean = (hs.compute_sum_s - comp0) / max(ticks, 1)
@@ -246,6 +263,8 @@ def _run_graph(
         "latency_sway_to_monitor_p50_ms": _pct(lat_mon, 50) if mons else None,
         "latency_sway_to_monitor_p99_ms": _pct(lat_mon, 99) if mons else None,
         **dist,
+        # the executor thread's own CPU time (every node's callbacks and the executor between them)
+        "graph_thread_cpu_share": (cpu1 - cpu0) / wall if cpu0 is not None and cpu1 is not None else None,
         "forecasts": int(forecasts),
         "twin_status": f"{m.LEVEL_NAMES[level]}: {message}",
     }
