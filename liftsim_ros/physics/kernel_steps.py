@@ -273,7 +273,7 @@ def modal_step(
     qm = q0 + 0.5 * h * v0 + 0.125 * h * h * a0
     q1 = q0 + h * v0 + 0.5 * h * h * a0
     vm, v1 = v0 + 0.5 * h * a0, v0 + h * a0
-    am, a1 = a0.copy(), a0.copy()
+    a1 = a0.copy()
     Kbar = Km.copy()
     if d.nonlinear:
         Kbar -= nonlinear_jacobian(d, fbs[1], qm, bm)
@@ -291,13 +291,25 @@ def modal_step(
         for r in range(n):
             s += phi[r, k] * cphi[r, k]
         dmp[k] = max(0.5 * s, 0.0)
-    phit_m = phi.T @ Mm
     phit = np.ascontiguousarray(phi.T)
+    # η = Φᵀ M̄ q; M̄ diagonal (the travelling car): Φᵀ M̄ by columns, the product's only non-zero terms
+    m_diagonal = True
+    for i in range(n):
+        for j in range(n):
+            if i != j and Mm[i, j] != 0.0:
+                m_diagonal = False
+    if m_diagonal:
+        phit_m = np.empty((n, n))
+        for k in range(n):
+            for c in range(n):
+                phit_m[k, c] = phit[k, c] * Mm[c, c]
+    else:
+        phit_m = phi.T @ Mm
     tau = np.array([0.5 * h, h])
     ec, es = propagators(om2, dmp, tau)
     eta0, deta0 = phit_m @ q0, phit_m @ v0
     twod = 2.0 * dmp
-    dM0, dMm, dM1 = Mm - M0, Mm - Mm, Mm - M1
+    dM0, dM1 = Mm - M0, Mm - M1  # (and M̄ − M(tm) = 0)
 
     r0 = residual_force(d, fbs[0], M0, C0, K0, F0, b0, q0, v0) + dM0 @ a0
     g0 = phit @ r0 + twod * (phit_m @ v0) + om2 * (phit_m @ q0)
@@ -310,7 +322,7 @@ def modal_step(
     ddeta = np.empty((2, n))
     for it in range(max_iter):
         iters += 1
-        rm = residual_force(d, fbs[1], Mm, Cm, Km, Fm, bm, qm, vm) + dMm @ am
+        rm = residual_force(d, fbs[1], Mm, Cm, Km, Fm, bm, qm, vm)
         gm = phit @ rm + twod * (phit_m @ vm) + om2 * (phit_m @ qm)
         r1 = residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1) + dM1 @ a1
         g1 = phit @ r1 + twod * (phit_m @ v1) + om2 * (phit_m @ q1)
@@ -329,7 +341,7 @@ def modal_step(
                 deta[m, k] = dy + p1[k] + 2.0 * p2[k] * t
                 ddeta[m, k] = g0[k] + c1[k] * t + 0.5 * c2[k] * t * t - twod[k] * deta[m, k] - om2[k] * eta[m, k]
         qq, vv, aa = eta @ phit, deta @ phit, ddeta @ phit
-        qm, vm, am = qq[0].copy(), vv[0].copy(), aa[0].copy()
+        qm, vm = qq[0].copy(), vv[0].copy()
         q1, v1, a1 = qq[1].copy(), vv[1].copy(), aa[1].copy()
         change = np.inf
         if it:
