@@ -506,6 +506,8 @@ class TwinNode(Node):
         # lag: how far the core is behind what its inputs allow (the clock − delay_s, or the
         # newest sway sample while one is due); waiting for a late sample is input age, not lag
         lag = self._target_s(t_ns) - self.core.t_s if self.core is not None else None
+        if self._forecast_busy:  # the tick's cost while the forecast worker computes (the realtime bench's split)
+            self.health.sample("compute_during_forecast", compute_s)
         self.health.account(t_ns, lag, compute_s, self.period_ns, wall_clock=not self.sim_time)
 
     def ready_for(self, t_ns: int) -> bool:
