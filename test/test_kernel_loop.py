@@ -22,7 +22,7 @@ from liftsim_ros.physics.config import load_lift_case
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip, Stationary, TripSequence
 from liftsim_ros.physics.modal_stepper import ModalStepper
 from liftsim_ros.physics.sway import CubicModeShape, HarmonicSway, SampledSway
-from liftsim_ros.physics.twin_core import PlanProfile, forecast_trip
+from liftsim_ros.physics.twin_core import PlanProfile, TwinCore, forecast_trip
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -68,7 +68,9 @@ def test_loop_equals_per_step_on_a_trip(energy_check):
     # all outputs in one call: the same values and output state
     st = ModalStepper(model, inputs, kernel="numba", energy_check=energy_check)
     _, one_by_one = _run(model, inputs, times, True, energy_check=energy_check)
-    np.testing.assert_array_equal(st.advance_through(times), one_by_one)
+    t_out = np.empty(times.size)
+    np.testing.assert_array_equal(st.advance_through(times, t_out), one_by_one)
+    assert np.all(np.abs(t_out - times) <= 1e-12) and t_out[-1] == ref.t_s
     assert st.t_s == ref.t_s and np.array_equal(st.q, ref.q) and st.stats.steps == ref.stats.steps
     with pytest.raises(ValueError, match="ascending"):
         st.advance_through(np.array([3.0, 2.0]))
@@ -131,19 +133,17 @@ def test_samplers_equal_python_and_uncovered_inputs_fall_back():
     assert st.stats.steps > 0
 
 
-def test_forecast_on_the_loop_equals_per_step():
+def test_forecast_on_the_loop_equals_per_step(monkeypatch):
     """forecast_trip on a /drive/plan profile (PlanProfile) with a phased harmonic sway: the same worst
-    |V - xi|, when and where, on the compiled loop and per step."""
+    |V - xi|, when and where, on the compiled loop with all outputs in one call (TwinCore.worst_along),
+    and per step with advance_to + worst_now at every output."""
     case = _case()
     trip = SCurveTrip.plan(0.0, case.installation.geometry.travel_m, DriveLimits(4.0, 1.0, 1.2), t0_s=0.5)
     plan = PlanProfile.from_profile(trip)
     sway = HarmonicSway(0.5, 0.3, 0.2, 0.25, 0.7, 1.9)
-    res = []
-    for loop in (False, True):
-        ModalStepper.use_compiled_loop = loop
-        try:
-            res.append(forecast_trip(case, sway, plan, 0.0, plan.t_end_s + 5.0, None, None, 11, True))
-        finally:
-            ModalStepper.use_compiled_loop = True
+    fast = forecast_trip(case, sway, plan, 0.0, plan.t_end_s + 5.0, None, None, 11, True)
+    monkeypatch.setattr(ModalStepper, "use_compiled_loop", False)
+    monkeypatch.setattr(TwinCore, "worst_along", lambda self, times: None)
+    ref = forecast_trip(case, sway, plan, 0.0, plan.t_end_s + 5.0, None, None, 11, True)
     for name in ("worst_m", "at_time_s", "at_car_height_m"):
-        np.testing.assert_array_equal(getattr(res[1], name), getattr(res[0], name))
+        np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name))

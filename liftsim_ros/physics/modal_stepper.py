@@ -451,9 +451,11 @@ class ModalStepper(StepperBase):
             self.step()
         self._interpolate(t_s)
 
-    def advance_through(self, times_s: Array) -> Array:
+    def advance_through(self, times_s: Array, out_times: Array | None = None) -> Array:
         """:meth:`advance_to` each of the ascending ``times_s`` in turn; their outputs (n, 3, n_dof) = (q, v,
-        last_acc). On the compiled loop one call makes them all (the same values as the calls one by one)."""
+        last_acc), and in ``out_times`` (n,) if given the output times ``t_s`` took (the requested time, or
+        the step end within 1e-12 s of it). On the compiled loop one call makes them all (the same values
+        as the calls one by one)."""
         times = np.ascontiguousarray(times_s, dtype=np.float64)
         if times.ndim != 1 or np.any(np.diff(times) < 0.0):
             raise ValueError("times_s: must be a 1-D ascending array")
@@ -465,6 +467,8 @@ class ModalStepper(StepperBase):
             res, res_t = self._advance_compiled(times)
             done = res.shape[0]
             out[:done] = res
+            if out_times is not None:
+                out_times[:done] = res_t
             if done:
                 self.t_s = float(res_t[done - 1])
                 last = res[done - 1]
@@ -472,6 +476,8 @@ class ModalStepper(StepperBase):
         for k in range(done, times.size):
             self.advance_to(float(times[k]))
             out[k] = self.q, self.v, self.last_acc
+            if out_times is not None:
+                out_times[k] = self.t_s
         return out
 
     # -- the compiled step loop (physics/kernel_loop.py) ------------------------------------------

@@ -439,13 +439,13 @@ class TwinCore:
             st.status,
         )
 
-    def _relative(self, fr: InputFrame) -> tuple[Array, Array, Array]:
+    def _relative(self, fr: InputFrame, q: Array | None = None) -> tuple[Array, Array, Array]:
         """(V − ξ, V, z) at the sample points of the published sections, each ``(2, n_sec, n_points)``
-        but z ``(n_sec, n_points)``, for the stepper's state at frame ``fr``."""
+        but z ``(n_sec, n_points)``, for the state ``q`` (default: the stepper's) at frame ``fr``."""
         model = self.model
         n_sec = self.n_published
         bnd = model.boundary_motion(fr)
-        a = model.section_coeffs(model.extended(self.stepper.q, bnd))[:, :n_sec]
+        a = model.section_coeffs(model.extended(self.stepper.q if q is None else q, bnd))[:, :n_sec]
         absolute = a @ self._phi.T
         z = fr.z_top_m[:n_sec, None] - np.outer(fr.length_m[:n_sec], self.s_points)
         s_rel = (z / model.params.building_height_m).reshape(-1)
@@ -458,6 +458,25 @@ class TwinCore:
         fr = self.frame()
         rel, _, _ = self._relative(fr)
         return np.abs(rel).max(axis=2), float(fr.car[0])
+
+    def worst_along(self, times_s: Array) -> tuple[Array, Array] | None:
+        """:meth:`advance_to` then :meth:`worst_now` at each of the ascending ``times_s``, with the stepper's
+        outputs made in one call (``advance_through``, the modal stepper's compiled loop): (worst
+        ``(n, 2, n_sec)``, car heights ``(n,)``), or None where the stepper or the car-vibration record
+        needs the calls one by one."""
+        through = getattr(self.stepper, "advance_through", None)
+        if through is None or self.vibration_rate_hz > 0.0:
+            return None
+        t_out = np.empty(len(times_s))
+        out = through(times_s, t_out)
+        worst = np.empty((len(times_s), 2, self.n_published))
+        heights = np.empty(len(times_s))
+        for k, t in enumerate(t_out):
+            fr = self.inputs.frame(float(t))  # the frame worst_now takes: at the stepper's output time
+            rel, _, _ = self._relative(fr, out[k, 0])
+            worst[k] = np.abs(rel).max(axis=2)
+            heights[k] = float(fr.car[0])
+        return worst, heights
 
     def _car_acceleration(self, fr: InputFrame) -> Array:
         model, st = self.model, self.stepper
@@ -533,11 +552,18 @@ def forecast_trip(
     worst = np.zeros((2, n_sec))
     at_t = np.zeros((2, n_sec))
     at_h = np.zeros((2, n_sec))
+    times = []
     t = t0_s
     while t < t1_s - 1e-9:
         t = min(t + 0.1, t1_s)
-        twin.advance_to(t)
-        worst_m, car_h = twin.worst_now()
+        times.append(t)
+    along = twin.worst_along(np.array(times))
+    for k, t in enumerate(times):
+        if along is None:
+            twin.advance_to(t)
+            worst_m, car_h = twin.worst_now()
+        else:
+            worst_m, car_h = along[0][k], float(along[1][k])
         better = worst_m > worst
         worst = np.where(better, worst_m, worst)
         at_t = np.where(better, t, at_t)
