@@ -23,26 +23,31 @@ walls, V − ξ, at s = 1/4, 1/2, 3/4 of every section and both planes, sampled
 every 0.1 s, divided by the largest |V − ξ| of the reference.
 The real-time factor is simulated seconds per wall second on one core.
 
-Phase split of our run (seconds): ``frames`` (the inputs' kinematics, tensions and sway, Python),
-``assembly`` and ``eigen`` (the compiled assembly and the warm-started modes, timed by replaying
-those compiled functions on frames along the trip times the run's counts; each replayed call also
-pays numba's dispatch from Python, ~15 µs, which the step itself does not), ``collocation`` (the
-rest of the compiled step: Jacobian, propagators, fixed-point sweeps, error and energy checks,
-tension check) and ``other`` (the stepper's Python around the kernel, dense output).
+Phase split of our run (seconds). The whole trip runs in the compiled step loop
+(:mod:`~liftsim_ros.physics.kernel_loop`, one call for all outputs), so ``frames`` (the inputs'
+kinematics, tensions and sway: three per attempted step), ``assembly`` (the run's assemblies) and
+``eigen`` (its decompositions) are timed by replaying those compiled functions on frames along the
+trip, many per call (no dispatch from Python in the figure), times the run's counts;
+``collocation`` is the rest of the compiled call (Jacobian, propagators, fixed-point sweeps, error
+and energy checks, tension check, step control, dense output) and ``other`` the Python around it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from liftsim_ros.physics.builders import LiftInputs, build_lift
 from liftsim_ros.physics.config import LiftCase, load_lift_case
 from liftsim_ros.physics.galerkin import shape_matrix
+from liftsim_ros.physics.kernel import IntArray, KernelData, assemble
+from liftsim_ros.physics.kernel_steps import generalized_eigh
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
 from liftsim_ros.physics.modal_stepper import ModalStepper
 from liftsim_ros.physics.model import Array, RopeCarModel
@@ -157,36 +162,70 @@ def _run_stepper_stats(
     return out[:-1, 0], time.perf_counter() - wall, stepper.stats
 
 
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def _replay_assembly(d: KernelData, fbs: Array, xis: Array, cars: Array, cv: Array, cvl: Array, cvs: IntArray) -> float:
+    s = 0.0
+    for k in range(fbs.shape[0]):
+        M, _, K, _, _ = assemble(d, fbs[k], xis[k], cars[k], cv, cvl, cvs)
+        s += M[0, 0] + K[0, 0]
+    return s
+
+
+@_jit
+def _replay_eigen(Ks: Array, Ms: Array) -> float:
+    s = 0.0
+    n = Ks.shape[1]
+    for k in range(Ks.shape[0]):
+        lam, _, _, _ = generalized_eigh(Ks[k], Ms[k], np.eye(n), False, 1e-14, 3)
+        s += lam[0]
+    return s
+
+
 def _phase_split(
     model: RopeCarModel, inputs: LiftInputs, t_end: float, stats: StepperStats, wall_s: float
 ) -> dict[str, float]:
-    """Our run's wall time by phase (see the module docstring); replays the compiled assembly and eigen update."""
-    from liftsim_ros.physics import kernel_steps as ks
-    from liftsim_ros.physics.kernel import CompiledModel, assemble, frame_block
+    """Our run's wall time by phase (see the module docstring): replays of the compiled frames, assembly
+    and decomposition along the trip, many per call, times the run's counts."""
+    from liftsim_ros.physics.kernel import CompiledModel
+    from liftsim_ros.physics.kernel_frames import frame_blocks, sample_inputs
 
     cm = CompiledModel(model)
-    reps = 200
-    times = np.linspace(1.0, 0.9 * t_end, reps)
-    blocks = [frame_block(inputs.frame(float(t))) for t in times]
-    # untimed first calls: each dispatcher loads its compiled code from the cache on first use (~0.1 s)
-    m0 = assemble(cm.data, *blocks[0], cm.cv, cm.cv_len, cm.cv_state)
-    ks.generalized_eigh(0.5 * (m0[2] + m0[2].T), m0[0], np.eye(model.n_dof), True, 1e-14, 3)
+    fd = inputs.frame_data()
+    reps = 300
+    times = tuple(float(t) for t in np.linspace(1.0, 0.9 * t_end, reps))
+    cars, sways = sample_inputs(inputs, times)
+    if fd is None:
+        raise RuntimeError("the speed trip's inputs should have compiled frames")
+    frame_blocks(fd, cars[:2], sways[:2])  # untimed first calls (load from the cache)
     w = time.perf_counter()
-    mats = [assemble(cm.data, fb, xi, ca, cm.cv, cm.cv_len, cm.cv_state) for fb, xi, ca in blocks]
+    fbs, xis, acc = frame_blocks(fd, cars, sways)
+    t_frame = (time.perf_counter() - w) / reps
+    _replay_assembly(cm.data, fbs[:2], xis[:2], acc[:2], cm.cv, cm.cv_len, cm.cv_state)
+    w = time.perf_counter()
+    _replay_assembly(cm.data, fbs, xis, acc, cm.cv, cm.cv_len, cm.cv_state)
     t_asm = (time.perf_counter() - w) / reps
-    n = model.n_dof
-    ks_list = [0.5 * (m[2] + m[2].T) for m in mats]
-    _, _, u, _ = ks.generalized_eigh(ks_list[0], mats[0][0], np.eye(n), False, 1e-14, 6)
-    warm = stats.eigen_updates > stats.eigen_full  # replay the way the run found its modes
+    mats = [assemble(cm.data, fbs[k], xis[k], acc[k], cm.cv, cm.cv_len, cm.cv_state) for k in range(reps)]
+    Ks = np.ascontiguousarray(np.stack([0.5 * (m[2] + m[2].T) for m in mats]))
+    Ms = np.ascontiguousarray(np.stack([m[0] for m in mats]))
+    _replay_eigen(Ks[:2], Ms[:2])
     w = time.perf_counter()
-    for k in range(1, reps):
-        _, _, u, _ = ks.generalized_eigh(ks_list[k], mats[k][0], u, warm, 1e-14, 3)
-    t_eig = (time.perf_counter() - w) / (reps - 1)
+    _replay_eigen(Ks, Ms)
+    t_eig = (time.perf_counter() - w) / reps
+    frames = t_frame * 3 * (stats.steps + stats.rejected)
     assembly = t_asm * stats.assemblies
     eigen = t_eig * (stats.eigen_updates + stats.eigen_full)
-    colloc = max(stats.kernel_s - assembly - eigen, 0.0)
+    colloc = max(stats.kernel_s - frames - assembly - eigen, 0.0)
     other = max(wall_s - stats.kernel_s - stats.frames_s, 0.0)
-    return {"frames": stats.frames_s, "assembly": assembly, "eigen": eigen, "collocation": colloc, "other": other}
+    return {
+        "frames": frames + stats.frames_s,
+        "assembly": assembly,
+        "eigen": eigen,
+        "collocation": colloc,
+        "other": other,
+    }
 
 
 def _equal_error(
@@ -249,8 +288,9 @@ def run_speed_case(
     q_ours, wall, stats = _run_stepper_stats(model, inputs, t_eval, t_end, 0.1, "numba")
     ours_err = err(q_ours)
     phases = _phase_split(model, inputs, t_end, stats, wall)
-    log(f"N={n_modes}: ours on the numpy reference kernel ...")
-    _, wall_np, _ = _run_stepper_stats(model, inputs, t_eval, t_end, 0.1, "numpy")
+    log(f"N={n_modes}: ours on the numpy reference kernel (Python frames) ...")
+    inputs_py = dataclasses.replace(inputs, compiled_frames=False)
+    _, wall_np, _ = _run_stepper_stats(model, inputs_py, t_eval, t_end, 0.1, "numpy")
     log(f"N={n_modes}: baseline solve_ivp(RK45) on the numpy rhs at equal error ...")
     base = _equal_error(
         lambda m, r: _ivp(numpy_rhs, n, t_end, t_eval, m, r, r * 1e-3), err, ours_err, "RK45", "numpy", t_end, log
