@@ -30,7 +30,7 @@ from liftsim_ros.nodes.graph import Graph, LockstepClock
 
 SWAY = {"source": "harmonic", "amp_in_plane_m": 0.2, "freq_in_plane_hz": 1.0, "amp_out_of_plane_m": 0.1,
         "freq_out_of_plane_hz": 0.8}  # fmt: skip
-DRIVE = {"start_m": 0.0, "trips": [0.0], "start_delay_s": 1000.0}  # no scripted trip in the test's time
+DRIVE = {"start_m": 0.0, "trips": [0.0], "start_delay_s": 0.0}  # the drive's own script: a zero-length leg
 WALL_LIMIT_S = 120.0  # generous: a loaded 2-core host
 
 
@@ -210,11 +210,13 @@ def test_run_options_route_trips_through_the_policy_node() -> None:
     args = p.parse_args(["--policy", "threshold", "--policy-params", "{slow_m: 0.05, park_m: 0.1}", "--trips", "60,0"])
     params = run.build_params(args)
     assert params["policy"] == {"policy": "threshold", "policy_params": "{slow_m: 0.05, park_m: 0.1}", "gated": False,
-                                "requests": [60.0, 0.0]}  # fmt: skip
-    assert params["drive_profile"]["start_delay_s"] >= 1e6  # the drive runs no script of its own
+                                "use_modal_state": False, "requests": [60.0, 0.0]}  # fmt: skip
+    start = params["drive_profile"]["start_m"]  # the drive's own script: one zero-length leg at its start
+    assert params["drive_profile"] == {"start_m": start, "trips": [start], "start_delay_s": 0.0}
     assert "policy" in run.graph_nodes(args)
     gated = p.parse_args(["--controller", "policy", "--no-monitors"])
     assert run.build_params(gated)["policy"]["gated"] is True
+    assert run.build_params(p.parse_args(["--policy", "forecast"]))["policy"]["use_modal_state"] is True
     assert run.graph_nodes(gated) == ["building_sway", "drive_profile", "twin", "policy"]
     assert "example_controller" in run.graph_nodes(p.parse_args(["--controller", "example_controller"]))
     with pytest.raises(ConfigError, match="policy_params"):

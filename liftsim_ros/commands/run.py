@@ -121,10 +121,17 @@ def build_params(args: argparse.Namespace) -> dict[str, dict[str, object]]:
 
         parse_policy_params(args.policy_params)  # a bad mapping fails here, naming the option
         params["policy"] = {"policy": policy, "policy_params": args.policy_params,
-                            "gated": getattr(args, "controller", None) == "policy"}  # fmt: skip
+                            "gated": getattr(args, "controller", None) == "policy",
+                            # the graph has the twin: the forecast starts from its rope state, as in the study
+                            "use_modal_state": policy == "forecast"}  # fmt: skip
         if args.trips:
             params["policy"]["requests"] = [float(x) for x in args.trips]
-            params["drive_profile"] = {"trips": [0.0], "start_delay_s": 1e6}  # the policy dispatches the trips
+            # the policy dispatches the trips: the drive's own script is one zero-length leg at the start
+            # (a leg far in the future would be replanned by every speed limit and forecast by the twin)
+            from liftsim_ros.physics.config import default_case_path, load_lift_case
+
+            start = load_lift_case(args.config or default_case_path()).scenario.trip.start_m
+            params["drive_profile"] = {"start_m": start, "trips": [start], "start_delay_s": 0.0}
     params.update(view_params(args))
     return params
 
