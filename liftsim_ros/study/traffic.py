@@ -24,6 +24,12 @@ dwell times: ``door_open_s`` + ``dwell_s`` + ``transfer_s`` per passenger + ``do
 A waiting passenger abandons the call after ``patience_s`` (takes the stairs): that trip is
 lost. The control is pure logic; the case (:mod:`.case`) moves the car with the drive
 planner and the twin judges every trip.
+
+Group (:class:`GroupControl`): several cars in one shaft bank, each under the one-car
+collective control on the hall calls allotted to it; each new hall call goes to the car that
+reaches it soonest by a floors-travelled cost (see the class). The study's case still runs one
+car: the group is tested with a kinematic car model (``test/test_study_group.py``), not yet
+with the twin.
 """
 
 from __future__ import annotations
@@ -276,6 +282,76 @@ class CollectiveControl:
         return self._car(floor) or bool(self.waiting[floor])
 
 
+class GroupControl:
+    """Collective control of a group of cars in one shaft bank (floor indices throughout).
+
+    Each car runs the one-car :class:`CollectiveControl` on the calls allotted to it; the group
+    allots every new hall call (floor, direction) once, when it is made, to the car with the
+    smallest cost: the floors the car travels before it can stop there in that direction (an
+    idle car: the distance; a car sweeping towards the call in its direction: the distance; else
+    the distance on to the end of its sweep, the farthest stop it has in its direction, and back)
+    plus ``stop_penalty_floors`` for every stop the car has to make first (car and hall calls on
+    that way). A passenger whose call (floor, direction) is already allotted joins that car.
+    Ties go to the lower car index. Allotments are not revised later (a simple group control,
+    not a destination-control optimiser). ``positions`` are the cars' current floor indices (the
+    floor a moving car is at or heading to), passed in at each allotment.
+    """
+
+    def __init__(self, n_floors: int, spec: TrafficSpec, n_cars: int = 2, stop_penalty_floors: float = 1.0):
+        if isinstance(n_cars, bool) or not isinstance(n_cars, int) or n_cars < 1:
+            raise ConfigError("traffic.cars", n_cars, "must be an integer >= 1")
+        if not (math.isfinite(stop_penalty_floors) and stop_penalty_floors >= 0):
+            raise ConfigError("traffic.stop_penalty_floors", stop_penalty_floors, "must be a finite number >= 0")
+        self.n = n_floors
+        self.spec = spec
+        self.cars = [CollectiveControl(n_floors, spec) for _ in range(n_cars)]
+        self.stop_penalty_floors = float(stop_penalty_floors)
+        self.allotted: list[int] = []  # car index of every passenger, by arrival order
+
+    def _stops_before(self, car: CollectiveControl, pos: int, floor: int, direction: int) -> int:
+        """Stops the car makes on its way from ``pos`` to ``floor`` (floors strictly between, any call)."""
+        lo, hi = sorted((pos, floor))
+        return sum(1 for f in range(lo + 1, hi) if car._car(f) or car.waiting[f])
+
+    def cost(self, k: int, pos: int, floor: int, direction: int) -> float:
+        """Cost (floors) of car ``k`` at floor ``pos`` answering a call at ``floor`` going ``direction``."""
+        car = self.cars[k]
+        d = car.direction
+        if d == 0 or not car.has_calls():
+            return float(abs(floor - pos))
+        ahead = (floor - pos) * d > 0 or (floor == pos and direction == d)
+        if ahead and direction == d:
+            return abs(floor - pos) + self.stop_penalty_floors * self._stops_before(car, pos, floor, direction)
+        # on to the end of this sweep, then back to the call
+        stops = [f for f in range(self.n) if (car._car(f) or car.waiting[f]) and (f - pos) * d > 0]
+        end = max(stops, key=lambda f: abs(f - pos)) if stops else pos
+        n_stops = len(stops) + self._stops_before(car, end, floor, -d)
+        return abs(end - pos) + abs(end - floor) + self.stop_penalty_floors * n_stops
+
+    def arrive(self, p: Passenger, positions: Sequence[int]) -> int:
+        """Allot ``p``'s call (see the class docstring); returns the car index."""
+        if len(positions) != len(self.cars):
+            raise ConfigError("positions", list(positions), f"needs one floor index per car ({len(self.cars)})")
+        for k, car in enumerate(self.cars):  # the call is already allotted: the same car answers it
+            if any(q.direction == p.direction for q in car.waiting[p.origin]):
+                car.arrive(p)
+                self.allotted.append(k)
+                return k
+        k = min(range(len(self.cars)), key=lambda i: (self.cost(i, int(positions[i]), p.origin, p.direction), i))
+        self.cars[k].arrive(p)
+        self.allotted.append(k)
+        return k
+
+    def abandon(self, t_s: float) -> list[Passenger]:
+        return [p for car in self.cars for p in car.abandon(t_s)]
+
+    def n_waiting(self) -> int:
+        return sum(car.n_waiting() for car in self.cars)
+
+    def has_calls(self) -> bool:
+        return any(car.has_calls() for car in self.cars)
+
+
 def floor_index(floors_m: Sequence[float], height_m: float, tol_m: float = 0.05) -> int | None:
     for i, f in enumerate(floors_m):
         if abs(f - height_m) <= tol_m:
@@ -286,6 +362,7 @@ def floor_index(floors_m: Sequence[float], height_m: float, tol_m: float = 0.05)
 __all__ = [
     "PERIOD_MIX",
     "CollectiveControl",
+    "GroupControl",
     "Passenger",
     "StopResult",
     "TrafficSpec",
