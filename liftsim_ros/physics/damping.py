@@ -19,6 +19,8 @@ string's proportion ζ_k ω_k ∝ k.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
@@ -37,13 +39,8 @@ class FundamentalRatio:
     def __init__(self, n_modes: int, points: int = TABLE_POINTS):
         if n_modes < 1:
             raise ValueError(f"n_modes = {n_modes!r}: must be >= 1")
-        b = basis_integrals(n_modes)
-        inner = slice(1, n_modes + 1)  # the sine modes (ends held)
-        p0, a0, a1 = b.P0[inner, inner], b.A0[inner, inner], b.A1[inner, inner]
-        # uniform in ε² (F is even and smooth in ε), up to |ε| = 1 (a rope slack at one end)
-        self.eps = np.sqrt(np.linspace(0.0, 1.0, points))
-        lam = np.array([sla.eigh(a0 * (1.0 + e) - 2.0 * e * a1, p0, eigvals_only=True)[0] for e in self.eps])
-        self.ratio: Array = np.sqrt(np.maximum(lam, 0.0)) / np.pi
+        eps, ratio = _table(n_modes, points)
+        self.eps, self.ratio = eps.copy(), ratio.copy()
 
     def __call__(self, tension_top_n: Array, tension_bot_n: Array) -> Array:
         tt = np.asarray(tension_top_n, dtype=float)
@@ -52,6 +49,22 @@ class FundamentalRatio:
         eps = np.abs(tt - tb) / np.where(total > 0.0, total, 1.0)
         out: Array = np.interp(np.minimum(eps, 1.0), self.eps, self.ratio)
         return out
+
+
+@functools.lru_cache(maxsize=32)
+def _table(n_modes: int, points: int) -> tuple[Array, Array]:
+    """F_N's table (ε, F_N(ε)), computed once per process for each (N, points): every model build
+    (a forecast's, an ensemble scenario's) needs it, ~0.1 s of eigenproblems. Read-only; users copy."""
+    b = basis_integrals(n_modes)
+    inner = slice(1, n_modes + 1)  # the sine modes (ends held)
+    p0, a0, a1 = b.P0[inner, inner], b.A0[inner, inner], b.A1[inner, inner]
+    # uniform in ε² (F is even and smooth in ε), up to |ε| = 1 (a rope slack at one end)
+    eps = np.sqrt(np.linspace(0.0, 1.0, points))
+    lam = np.array([sla.eigh(a0 * (1.0 + e) - 2.0 * e * a1, p0, eigvals_only=True)[0] for e in eps])
+    ratio: Array = np.sqrt(np.maximum(lam, 0.0)) / np.pi
+    eps.flags.writeable = False
+    ratio.flags.writeable = False
+    return eps, ratio
 
 
 def damping_per_mode(
