@@ -25,5 +25,6 @@ twin:
     resync_after_s: 2.0          # wall time: further behind, restart at the clock from the current state (WARN)
     forecast: true               # forecast every new /drive/plan (spawned worker process)
     forecast_nice: 10            # the forecast worker runs this much nicer (yields a shared core to the 100 Hz tick)
+    nice: 0                      # niceness of the twin's thread(s); < 0 (privileged) puts the tick ahead of other work
     energy_check: flag           # live growth sentinel: each step's energy balance, flagged steps WARN (flag | reject | off)
     estimate_wait_s: 3.0         # hold the first forecast this long for building_sway's first estimate

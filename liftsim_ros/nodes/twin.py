@@ -20,7 +20,9 @@ is faded in so a twin started on a swaying building sees no step); health bounds
 (0.1) and lag_error_s (1.0); input bounds max_sway_m (5), max_sway_velocity_m_s (10),
 max_sway_acc_m_s2 (50) (a /building/sway/state outside them is dropped and counted);
 restart (true: re-initialise after a solver failure), restart_after_s (1.0); forecast_nice (10: the
-forecast worker process runs this much nicer, so on a shared core it yields to the tick); energy_check
+forecast worker process runs this much nicer, so on a shared core it yields to the tick); nice (0: the node's
+thread(s) at this niceness; a negative value, which needs the privilege, gives the 100 Hz tick the
+CPU before other work on a shared machine); energy_check
 (flag: the live stepper's growth sentinel, :class:`~liftsim_ros.physics.stepper.MidpointStepper`, each
 step's energy balance checked after its state is published, flagged steps WARN on the status; reject |
 off); on wall time
@@ -126,9 +128,10 @@ class TwinNode(Node):
             "forecast_method": "modal", "lag_warn_s": 0.1, "lag_error_s": 1.0, "max_sway_m": 5.0,
             "max_sway_velocity_m_s": 10.0, "max_sway_acc_m_s2": 50.0, "restart": True, "restart_after_s": 1.0,
             "max_advance_per_tick_s": 0.25, "resync_after_s": 2.0, "forecast_nice": 10,
-            "energy_check": "flag",
+            "energy_check": "flag", "nice": 0,
         })  # fmt: skip
         self.p = p
+        self._set_nice(int(p["nice"]))
         settings = TwinOutputSettings(float(p["rate_hz"]), float(p["slow_rate_hz"]), float(p["marker_magnify"]))
         self.period_ns = settings.period_ns
         self.input_delay_s = float(p["input_delay_s"])
@@ -179,6 +182,16 @@ class TwinNode(Node):
         self.status = StatusReporter(self, "liftsim/twin", self.report)
         if bool(p["forecast"]):
             self._pool().submit(int)  # start the worker process now, not at the first plan
+
+    def _set_nice(self, nice: int) -> None:
+        """Run this node's thread (and the threads it starts: its executor's, when it is the first)
+        at niceness ``nice`` (< 0 needs the privilege; refused: a warning, the node runs on)."""
+        if nice == 0:
+            return
+        try:
+            os.setpriority(os.PRIO_PROCESS, 0, nice)  # Linux: the calling thread
+        except OSError as exc:
+            self.get_logger().warning(f"nice = {nice}: not applied ({exc})")
 
     @property
     def error(self) -> str:
