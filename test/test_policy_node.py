@@ -254,3 +254,21 @@ def test_example_controller_in_its_own_process_drives_the_gated_graph() -> None:
             proc.kill()
             _, err = proc.communicate()
     assert proc.returncode in (0, -15), err.decode(errors="replace")[-2000:]
+
+
+@pytest.mark.slow
+def test_liftsim_run_gated_policy_with_the_twin_serves_the_scripted_trips() -> None:
+    """The whole command on the core graph (the twin forecasts every plan in lock-step): the gated clock
+    gets through every control period and the policy node sends both scripted trips to the drive."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    cmd = [sys.executable, "-m", "liftsim_ros.cli", "run", "--controller", "policy", "--policy", "none", "--trips",
+           "40,0", "--duration", "30", "--no-monitors", "--status-every", "30", "--domain-id",
+           str(domain_id(__name__ + ".cli"))]  # fmt: skip
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "30.0 s simulated" in r.stdout and "(30 control periods" in r.stdout, r.stdout[-2000:]
+    assert "requests 2, approved 2, held 0" in r.stdout, r.stdout[-2000:]
