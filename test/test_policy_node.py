@@ -272,3 +272,41 @@ def test_liftsim_run_gated_policy_with_the_twin_serves_the_scripted_trips() -> N
     assert r.returncode == 0, r.stderr[-3000:]
     assert "30.0 s simulated" in r.stdout and "(30 control periods" in r.stdout, r.stdout[-2000:]
     assert "requests 2, approved 2, held 0" in r.stdout, r.stdout[-2000:]
+
+
+def test_gated_clock_over_dds_with_two_controllers() -> None:
+    """The gate on a graph spinning in its background thread (/clock over DDS, readiness polled) waits for
+    both controllers it was told to expect: one answering alone does not move the clock."""
+    from liftsim_ros.nodes.controller_gate import ControllerGate
+
+    params = {"building_sway": SWAY, "drive_profile": DRIVE}
+    g = Graph(("building_sway", "drive_profile", "example_controller"), use_sim_time=True, params=params,
+              domain_id=domain_id(__name__ + ".dds"), parameter_services=False)  # fmt: skip
+    g.start()
+    try:
+        other = WithholdingController(g.context)
+        g.add_node(other)
+        gate = ControllerGate(g, control_period_s=0.5, controllers=2, dt_s=0.01, answer_timeout_s=90.0,
+                              request_resend_s=0.05)  # fmt: skip
+        assert not gate.in_process
+        err: list[BaseException] = []
+
+        def first_period() -> None:
+            try:
+                gate.run_until(0.5)
+            except BaseException as exc:
+                err.append(exc)
+
+        th = threading.Thread(target=first_period, daemon=True)
+        th.start()
+        assert g.wait_for(lambda: "example_controller" in gate.answered(m.s_to_ns(0.5)) or bool(err), WALL_LIMIT_S)
+        assert not err, err
+        assert g.wait_for(lambda: len(other.requests) >= 3, WALL_LIMIT_S)  # re-sent: still waiting
+        assert gate.waiting_for_ns == m.s_to_ns(0.5) and th.is_alive()
+        other.release.set()
+        th.join(timeout=WALL_LIMIT_S)
+        assert not th.is_alive() and not err, err
+        assert gate.periods == 1 and gate.t_ns == m.s_to_ns(0.5)
+        gate.close()
+    finally:
+        g.shutdown()
