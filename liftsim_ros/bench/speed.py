@@ -21,7 +21,9 @@ each mode count N:
 Error: the largest difference of the rope displacement relative to the
 walls, V − ξ, at s = 1/4, 1/2, 3/4 of every section and both planes, sampled
 every 0.1 s, divided by the largest |V − ξ| of the reference.
-The real-time factor is simulated seconds per wall second on one core.
+The real-time factor is simulated seconds per wall second on one core; ``*_cpu`` the same per second of
+this process's CPU time (what a busy shared machine distorts least: the wall figures then include the
+waits for a core).
 
 Phase split of our run (seconds). The whole trip runs in the compiled step loop
 (:mod:`~liftsim_ros.physics.kernel_loop`, one call for all outputs), so ``frames`` (the inputs'
@@ -55,6 +57,7 @@ from liftsim_ros.physics.stepper import StepperStats
 from liftsim_ros.physics.sway import CubicModeShape, HarmonicSway
 
 S_POINTS = np.array([0.25, 0.5, 0.75])
+_CPU = [0.0]  # CPU seconds of the last timed run (_ivp, _run_stepper_stats)
 SCIPY_METHODS: tuple[str, ...] = ("RK45", "DOP853", "LSODA", "BDF")
 RTOLS: tuple[float, ...] = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
 
@@ -75,6 +78,7 @@ class IvpResult:
     nfev: int
     rtf: float
     equal_error: bool  # False: even rtol = 1e-8 was less accurate than ours
+    rtf_cpu: float = 0.0  # per CPU second of this process
 
 
 @dataclass(frozen=True)
@@ -97,6 +101,9 @@ class SpeedResult:
     reference_check_error: float
     phases_s: dict[str, float] = field(default_factory=dict)
     scipy_compiled: tuple[IvpResult, ...] = ()
+    rtf_cpu: float = 0.0  # ours per CPU second of this process
+    baseline_rtf_cpu: float = 0.0
+    speedup_cpu: float = 0.0
 
     def as_dict(self) -> dict[str, object]:
         out: dict[str, object] = {}
@@ -138,11 +145,12 @@ def _build(case: LiftCase, n_modes: int) -> tuple[RopeCarModel, LiftInputs, floa
 def _ivp(
     f: Callable[[float, Array], Array], n: int, t_end: float, t_eval: Array, method: str, rtol: float, atol: float
 ) -> tuple[Array, int, float]:
-    wall = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     sol = solve_ivp(f, (0.0, t_end), np.zeros(2 * n), method=method, t_eval=t_eval, rtol=rtol, atol=atol)
-    wall = time.perf_counter() - wall
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     if not sol.success:
         raise RuntimeError(f"solve_ivp({method}, rtol={rtol}) failed: {sol.message}")
+    _CPU[0] = cpu
     return sol.y[:n].T, int(sol.nfev), wall
 
 
@@ -157,8 +165,9 @@ def _run_stepper_stats(
     model: RopeCarModel, inputs: LiftInputs, t_eval: Array, t_end: float, dt_s: float, kernel: str | None = None
 ) -> tuple[Array, float, StepperStats]:
     stepper = ModalStepper(model, inputs, dt_s=dt_s, kernel=kernel)
-    wall = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     out = stepper.advance_through(np.append(t_eval, t_end))  # = advance_to each time in turn
+    _CPU[0] = time.process_time() - cpu
     return out[:-1, 0], time.perf_counter() - wall, stepper.stats
 
 
@@ -246,7 +255,7 @@ def _equal_error(
             log(f"  {exc}")
             continue
         e = err(q)
-        last = IvpResult(method, rhs, rtol, e, nfev, t_end / wall, e <= target)
+        last = IvpResult(method, rhs, rtol, e, nfev, t_end / wall, e <= target, t_end / _CPU[0])
         if e <= target:
             return last
     if last is None:
@@ -286,6 +295,7 @@ def run_speed_case(
     chk = err(np.vstack([q_chk, q_ref[n_chk:]]), n_chk)
     log(f"N={n_modes}: ours (modal stepper, h = 0.1 s, compiled) ...")
     q_ours, wall, stats = _run_stepper_stats(model, inputs, t_eval, t_end, 0.1, "numba")
+    cpu_ours = _CPU[0]
     ours_err = err(q_ours)
     phases = _phase_split(model, inputs, t_end, stats, wall)
     log(f"N={n_modes}: ours on the numpy reference kernel (Python frames) ...")
@@ -308,10 +318,11 @@ def run_speed_case(
         for meth in scipy_methods
     )  # fmt: skip
     rtf = t_end / wall
+    rtf_cpu = t_end / cpu_ours
     return SpeedResult(
         n_modes, t_end, rtf, t_end / wall_np, base.rtf, rtf / base.rtf, ours_err, base.rel_error, base.rtol,
         stats.steps, stats.rejected, stats.force_evaluations, stats.eigen_updates, stats.eigen_full, base.nfev, chk,
-        phases, scipy_rows,
+        phases, scipy_rows, rtf_cpu, base.rtf_cpu, rtf_cpu / base.rtf_cpu,
     )  # fmt: skip
 
 
