@@ -144,28 +144,47 @@ def test_injected_growth_is_warn_on_the_twin_status():
 
 
 def test_window_sums_residuals_and_counts_gains_only():
-    """BalanceMonitor's window: alternating residuals cancel, a steady gain adds up; losses do not count."""
-    h = 0.01
-    allowed = 1e-3 * h * 100.0  # rtol 1e-3/s, energy 100 J
+    """BalanceMonitor's window: alternating residuals cancel, a steady gain adds up; losses do not count;
+    a window not yet full is allowed what a full one is (a start-up step is not a whole window)."""
+    h, energy = 0.01, 100.0
+    allowed = 1e-3 * h * energy  # rtol 1e-3/s: one step's allowance
+    full = 1e-3 * 1.0 * energy  # a full 1 s window's
 
     def feed(mon: BalanceMonitor, residuals: list[float]) -> list[float]:
         out = []
         for r in residuals:
-            mon.record(StepBalance(r, 100.0, 1.0), h)
+            mon.record(StepBalance(r, energy, 1.0), h)
             out.append(mon._ratio)
             mon.accept()
         return out
 
     alt = feed(BalanceMonitor("flag", window_s=1.0, growth_only=True), [3 * allowed, -3 * allowed] * 200)
-    assert max(alt) == pytest.approx(3.0) and alt[-1] == 0.0  # one step alone is 3x; the window sums to ~0
+    assert max(alt) == pytest.approx(3 * allowed / full) and alt[-1] == 0.0  # the window sums to ~0
     per_step = feed(BalanceMonitor("flag"), [3 * allowed, -3 * allowed] * 200)
     assert min(per_step) == pytest.approx(3.0)  # the modal stepper's per-step rule (both signs)
-    steady = feed(BalanceMonitor("flag", window_s=1.0, growth_only=True), [0.5 * allowed] * 400)
-    assert max(steady) == pytest.approx(0.5)
+    steady = BalanceMonitor("flag", window_s=1.0, growth_only=True)
+    assert feed(steady, [0.5 * allowed] * 400)[-1] == pytest.approx(0.5) and steady.flagged == 0
+    growing = BalanceMonitor("flag", window_s=1.0, growth_only=True)
+    assert feed(growing, [2.0 * allowed] * 400)[-1] == pytest.approx(2.0) and growing.flagged > 0
+    start = BalanceMonitor("flag", window_s=1.0, growth_only=True)
+    assert feed(start, [50 * allowed])[0] == pytest.approx(0.5) and start.flagged == 0
     loss = BalanceMonitor("flag", window_s=1.0, growth_only=True)
     assert max(feed(loss, [-5 * allowed] * 50)) == 0.0 and loss.flagged == 0
     with pytest.raises(ValueError, match="energy_window_s"):
         BalanceMonitor("flag", window_s=-1.0)
+
+
+def test_a_flag_is_warn_for_a_hold_time_then_ok_with_the_count():
+    case, sway, trip = _case_sway_trip()
+    core = TwinCore(case, sway, PlanProfile.from_profile(trip), 0.0, 0.02, method="midpoint", moving=True)
+    health = TwinHealth()
+    core.advance_to(0.5)
+    core.stepper.balance.flagged = 2  # what 'flag' mode books for steps above the allowance
+    level, message, _ = health.status(core, 0.0)
+    assert level == WARN and "energy balance: 2 steps" in message and "last at t = 0.50 s" in message
+    core.advance_to(0.5 + health.energy_warn_hold_s + 0.1)
+    level, message, values = health.status(core, 0.0)
+    assert level == OK and values["energy_balance_steps_flagged"] == 2
 
 
 def test_a_new_plan_mid_run_is_not_flagged():

@@ -118,6 +118,10 @@ class TwinHealth:
     #: and what the node books with :meth:`sample` (its phases, the tick's start lateness); for the
     #: realtime bench's distributions
     keep_ticks: int = 20000
+    #: a flagged energy balance is WARN for this long (core time) after the last new flag, s
+    energy_warn_hold_s: float = 10.0
+    _flags_seen: int = field(default=0, repr=False)
+    _flag_t_s: float = field(default=-math.inf, repr=False)
     timings: dict[str, deque[float]] = field(default_factory=dict)
     _prev_tick_ns: int | None = field(default=None, repr=False)
 
@@ -182,8 +186,12 @@ class TwinHealth:
         core.settle_checks()
         balance = getattr(core.stepper, "balance", None)
         if balance is not None and not balance.ok:
-            out.append((WARN, f"energy balance: {balance.flagged} steps grew more than the inputs explain "
-                              f"(worst {balance.worst_ratio:.3g}x the allowance)"))  # fmt: skip
+            if balance.flagged != self._flags_seen:  # a new flag (or a new core's first)
+                self._flags_seen, self._flag_t_s = balance.flagged, core.t_s
+            if core.t_s - self._flag_t_s <= self.energy_warn_hold_s:
+                out.append((WARN, f"energy balance: {balance.flagged} steps grew more than the inputs explain "
+                                  f"(worst {balance.worst_ratio:.3g}x the allowance, "
+                                  f"last at t = {self._flag_t_s:.2f} s)"))  # fmt: skip
         for more in self.extra_checks:
             out += [c for c in more() if c[0] != OK]
         return out

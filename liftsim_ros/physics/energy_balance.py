@@ -107,8 +107,11 @@ class BalanceMonitor:
     (with the tried one) against their summed allowance: a fixed-step integrator's per-step
     residual of an oscillation it resolves coarsely alternates in sign and cancels over a few
     periods, while growth the inputs do not explain keeps one sign and adds up. A step with a slack
-    rope (no balance) empties the window. ``growth_only``: only an unexplained gain counts (a loss
-    does not drive a blow-up). The defaults (0, False) judge each step alone, both signs.
+    rope (no balance) empties the window; a window shorter than ``window_s`` (after a start or a
+    slack rope) is allowed at least what a full one would be at the current energy, so a few
+    steps of a start-up transient are not judged as a whole window. ``growth_only``: only an
+    unexplained gain counts (a loss does not drive a blow-up). The defaults (0, False) judge each
+    step alone, both signs.
 
     Health figures: ``checked``, ``skipped_slack`` (steps with a clipped rope, where the balance
     does not apply), ``flagged``, ``worst_ratio`` (largest ratio of an accepted step),
@@ -173,8 +176,9 @@ class BalanceMonitor:
         allowed = self.rtol_per_s * h_s * max(b.energy_j, b.work_j, self.atol_j)
         self._allowed = allowed
         res = b.residual_j
-        if self.window_s > 0.0:
-            res, allowed = res + self._win_sums[1], allowed + self._win_sums[2]
+        if self.window_s > 0.0:  # a window not yet full (a fresh start) is allowed what a full one is
+            full = self.rtol_per_s * self.window_s * max(b.energy_j, self.atol_j)
+            res, allowed = res + self._win_sums[1], max(allowed + self._win_sums[2], full)
         self._ratio = (max(res, 0.0) if self.growth_only else abs(res)) / allowed
         return self._ratio if self.mode == "reject" else 0.0
 
