@@ -15,8 +15,10 @@ if [ ! -x "$venv/bin/python" ]; then
   echo "dev.sh: creating virtual environment in $venv" >&2
   "$py" -m venv "$venv"
 fi
-if [ ! -f "$stamp" ] || [ requirements.txt -nt "$stamp" ] || [ setup.py -nt "$stamp" ] \
-   || [ constraints.txt -nt "$stamp" ]; then
+# the install stamp holds the checksum of what the install depends on: a checkout or an editor that
+# only touches these files (newer mtime, same content) does not re-run pip
+want="$(cat requirements.txt setup.py constraints.txt | cksum)"
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "dev.sh: installing dependencies (first run takes a few minutes)" >&2
   "$venv/bin/python" -m pip install -q --upgrade pip >/dev/null
   # constraints.txt pins every package (and every dependency) to the versions the tests ran with
@@ -25,7 +27,7 @@ if [ ! -f "$stamp" ] || [ requirements.txt -nt "$stamp" ] || [ setup.py -nt "$st
   # compile the physics kernel now (numba, cached on disk) so no run pays for it
   echo "dev.sh: compiling the physics kernel (numba; once, then cached)" >&2
   OPENBLAS_NUM_THREADS=1 "$venv/bin/python" -c "from liftsim_ros.physics.kernel_steps import warm_up; warm_up()"
-  touch "$stamp"
+  echo "$want" > "$stamp"
 fi
 export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:-$venv}"
 cmd="${1:-demo}"

@@ -32,6 +32,7 @@ from liftsim_ros.commands.live_options import add_view_arguments, recorder_case,
 
 START_S, DWELL_S, TAIL_S = 1.0, 3.0, 2.0  # the round trip starts at 1 s, dwells 3 s at the top, 2 s after
 NODES = ("building_sway", "drive_profile", "twin", "resonance_monitor", "impact_monitor", "ride_quality_monitor")
+POLICIES = ("none", "threshold", "sway_operation", "forecast")  # --policy: the study's policies (study/policies.py)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -52,6 +53,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="one run only, without sway_operation (no before/after comparison)")
     p.add_argument("--sequential", action="store_true",
                    help="the two runs one after the other in this process (default: side by side, one process each)")
+    p.add_argument("--policy", default=None, choices=POLICIES, metavar="NAME",
+                   help=f"the second run with the policy node running this study policy ({' | '.join(POLICIES)}) "
+                   "instead of sway_operation; it dispatches the same round trip as trip requests")
+    p.add_argument("--policy-params", default="", metavar="YAML",
+                   help="with --policy: the policy's parameters as a YAML mapping, e.g. '{slow_m: 0.08, park_m: 0.15}'")
     add_view_arguments(p, record=False)
 
 
@@ -109,10 +115,21 @@ def run(args: argparse.Namespace) -> int:
         **view_params(args, case_path),
     }
     domain = args.domain if args.domain is not None else 100 + os.getpid() % 100
+    policy = getattr(args, "policy", None)
     runs = [RUNS[0]] if args.no_control else list(RUNS)
+    if policy is not None and not args.no_control:
+        from liftsim_ros.study.live import parse_policy_params
+
+        parse_policy_params(args.policy_params)  # a bad mapping fails here, naming the option
+        runs[1] = (f"with policy {policy}", f"2-policy-{policy}", True)
+        params["policy"] = {
+            "case": case_path, "policy": policy, "policy_params": args.policy_params, "requests": [travel, 0.0],
+            "request_dwell_s": DWELL_S, "request_start_delay_s": START_S,
+        }  # fmt: skip
+    controller = "sway_operation" if policy is None else f"the policy node ({policy})"
     print(
         f"demo: {case.installation.name}, round trip 0 -> {travel:g} -> 0 m at {args.speed:g} m/s "
-        f"({nominal_s:.0f} s of sim time), {'once' if len(runs) == 1 else 'twice: without, then with sway_operation'}"
+        f"({nominal_s:.0f} s of sim time), {'once' if len(runs) == 1 else f'twice: without, then with {controller}'}"
         f", on DDS domain {domain}; recording to {out}"
     )
     print("\n".join(sway_statement(case, scale)))
@@ -127,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
             "bag": out / sub, "params": params, "control": control, "domain": (domain + k) % (DOMAIN_ID_MAX + 1),
             "t_end_s": args.duration if args.duration is not None else nominal_s,
             "until_trip_done": control and args.duration is None, "label": f"run {k + 1}/{len(runs)}",
-            "extra_nodes": tuple(view_nodes(args)), "case_path": case_path,
+            "extra_nodes": tuple(view_nodes(args)), "case_path": case_path, "policy": policy if control else None,
         }
         for k, (_, sub, control) in enumerate(runs)
     ]  # fmt: skip
@@ -155,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
         print(f.text())
     table = comparison_rows([(label, f.summary()) for label, _, f in found])
     if len(found) > 1:
-        print("\n=== before and after: what sway_operation changed on the same sway ===")
+        print(f"\n=== before and after: what {controller} changed on the same sway ===")
         print(format_table(table))
     if not args.no_report:
         from liftsim_ros.batch.report_html import write_index
@@ -227,16 +244,22 @@ def run_graph(
     extra_nodes: tuple[str, ...] = (),
     case_path: str = "",
     bar_lines: bool = False,
+    policy: str | None = None,
 ) -> RunResult:
     """One lock-step run of the graph into ``bag``; with ``until_trip_done`` it goes on past ``t_end_s``
-    until the drive's plan is over (+ the tail), at most ``MAX_STRETCH`` x ``t_end_s``."""
+    until the drive's plan is over (+ the tail), at most ``MAX_STRETCH`` x ``t_end_s``. ``control``: with
+    ``sway_operation``, or with ``policy`` (a study policy's name) the policy node, which then dispatches
+    the round trip (``params["policy"]["requests"]``; the drive's own script is left out)."""
     from liftsim_ros.batch.progress import ProgressBar
     from liftsim_ros.errors import LiftsimError
     from liftsim_ros.nodes import ros_env  # noqa: F401  (AMENT_PREFIX_PATH before rclpy)
     from liftsim_ros.nodes.graph import Graph, LockstepClock, Watchdog
     from liftsim_ros.nodes.recorder import Recorder
 
-    nodes = NODES + (("sway_operation",) if control else ()) + extra_nodes
+    nodes = NODES + ((("policy",) if policy else ("sway_operation",)) if control else ()) + extra_nodes
+    if control and policy:  # the policy node requests the trips; the drive's own script stays at the bottom
+        # (a zero-length "trip" to 0 m: the params file's round trip cannot be replaced by an empty list)
+        params = {**params, "drive_profile": {**params["drive_profile"], "trips": [0.0]}}
     cfg = config_dir()
     files = [str(cfg / f"{n}.yaml") for n in nodes if (cfg / f"{n}.yaml").is_file()]
     wall0 = time.monotonic()
@@ -264,7 +287,7 @@ def run_graph(
                 cap = MAX_STRETCH * t_end_s
                 while clock.t_s < cap:
                     done_s = float(planner.plan.t_end_s) + TAIL_S
-                    if clock.t_s >= done_s - 1e-9:
+                    if clock.t_s >= done_s - 1e-9 and not (policy and _requests_open(g["policy"])):
                         break
                     bar.t_end_s = min(cap, max(done_s, clock.t_s + 1.0))
                     stats = clock.run_until(min(cap, clock.t_s + 1.0), progress=bar.update)
@@ -280,6 +303,11 @@ def run_graph(
             clock.close()
     setup += time.monotonic() - t_fin
     return RunResult(stats.sim_s, stats.wall_s, setup)
+
+
+def _requests_open(node: Any) -> bool:
+    """The policy node has a scripted trip request still to make, or one not yet served."""
+    return bool(node.script.next < len(node.script.targets) or node.host.pending is not None)
 
 
 MAX_STRETCH = 4.0  # a controlled run may take up to 4x the nominal round trip (slowed or parked car)
