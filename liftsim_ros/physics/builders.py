@@ -114,8 +114,9 @@ class LiftInputs:
         """The compiled frame's constants (:func:`~liftsim_ros.physics.kernel_frames.frame_spec`), or None: the
         compiled frames are off (``compiled_frames`` False, or None and ``$LIFTSIM_KERNEL`` not 'numba'), or
         do not cover these inputs. Memoised on the inputs' parts (shaft, shape, case, static_tension)."""
-        key = (id(self.case), id(self.shaft), id(self.shape), self.static_tension, self.compiled_frames)
-        if self._fd_key != key:
+        key = (self.case, self.shaft, self.shape, self.static_tension, self.compiled_frames)
+        old = self._fd_key
+        if old is None or any(a is not b for a, b in zip(old, key, strict=True)):  # (identity: the parts, kept)
             use = self.compiled_frames
             if use is None:
                 from liftsim_ros.physics.stepper import default_kernel
