@@ -102,3 +102,18 @@ def test_uncovered_inputs_fall_back_to_the_reference():
     _, cubic = build_lift(case, trip, HarmonicSway(0.5, 0.3, 0.3, 0.25), CubicModeShape(), moving=True)
     cubic.compiled_frames = False
     assert cubic.frame_data() is None
+
+
+def test_frame_data_follows_a_replaced_mode_shape():
+    case = _case("1to1_thesis")
+    trip = _motion("scurve", case.installation.geometry.travel_m)
+    _, inputs = build_lift(case, trip, HarmonicSway(0.5, 0.3, 0.3, 0.25), CubicModeShape(), moving=True)
+    inputs.compiled_frames = True
+    fd = inputs.frame_data()
+    assert fd is not None and fd.shape_kind == 0
+    inputs.shape = UniformShape()
+    assert inputs.frame_data() is None
+    inputs.shape = EulerBernoulliModeShape()
+    fd = inputs.frame_data()
+    assert fd is not None and fd.shape_kind == 1
+    _compare(inputs, [2.0, 11.0])
