@@ -198,6 +198,8 @@ def _run_graph(
         hs: Any = getattr(twin, "health", twin)  # the tick counters live in the twin's TwinHealth
         time.sleep(warmup_s)
         missed0, ticks0, comp0 = hs.missed, hs.ticks, hs.compute_sum_s
+        core0 = getattr(twin, "core", None)
+        steps0 = core0.stepper.stats.steps if core0 is not None else 0
         hs.compute_max_s = 0.0
         timings = getattr(hs, "timings", {})
         timings.clear()
@@ -213,6 +215,9 @@ def _run_graph(
         cpu1 = _thread_cpu_s(graph_tid)
         wall = time.monotonic() - t0
         missed, ticks = hs.missed - missed0, hs.ticks - ticks0
+        core1: Any = getattr(twin, "core", None)  # (a restarted core counts from 0: then the figure is None)
+        same = core1 is not None and core1 is core0
+        steps = int(core1.stepper.stats.steps) - steps0 if same else None
         comp_mean = (hs.compute_sum_s - comp0) / max(ticks, 1)
         comp_max = hs.compute_max_s
         forecasts = hs.forecasts
@@ -256,6 +261,7 @@ def _run_graph(
         "arrival_gaps_over_1.5_periods": int(np.sum(intervals > 1.5 * period_ms)),
         "missed_deadlines": int(missed),
         "ticks": int(ticks),
+        "integrator_steps": steps,
         "tick_compute_mean_ms": 1e3 * comp_mean,
         "tick_compute_max_ms": 1e3 * comp_max,
         "latency_sway_to_twin_p50_ms": _pct(lat, 50),

@@ -224,7 +224,10 @@ class TwinNode(Node):
             self._drop(reason)
             return
         self.sway.push(self.core_s(t_ns), s)
-        self._advance(now_ns(self))
+        if self.sim_time:  # lock-step: the core reaches the target this sample allows without waiting a tick
+            self._advance(now_ns(self))
+        # on wall time the tick advances the core: an advance here split each tick's 10 ms into two steps
+        # (the sample arrives between ticks), 1.5 steps and checks per tick for the same outputs
 
     def _stamp_reject(self, stamp: object, t_ns: int) -> str:
         """"" for a usable stamp; else the reason: invalid fields, or ahead of the clock (never adopted)."""
