@@ -7,6 +7,7 @@ rule's burst; the raw publisher rotates through 2 000 concrete keys.
 
 from __future__ import annotations
 
+import zenoh
 from test_bridge_loopback import ACCEL_KEY, WAIT_S, Collected, accel, close_pair, open_pair, prime_accel
 
 from liftsim_ros.bridge import ImuSample, IngressOptions, RateRule
@@ -30,8 +31,8 @@ def test_key_rotation_buys_nothing() -> None:
         p.bridge.ingress.subscribe_accel("buildings/a/sensors/accel/**", got.add)
         prime_accel(p.raw, got)  # the subscription is known to the raw peer
         ing = p.bridge.ingress
-        for i in range(20_000):
-            p.raw.put(f"{FLOOD_KEYS}{i % 2000}", accel(i))
+        for i in range(20_000):  # BLOCK: zenoh's default (DROP) sheds samples when a loaded host falls behind
+            p.raw.put(f"{FLOOD_KEYS}{i % 2000}", accel(i), congestion_control=zenoh.CongestionControl.BLOCK)
 
         def flood_seen() -> int:  # every flood sample is either passed (and delivered) or rate-limited
             delivered = len([x for x in got.snapshot() if x.key.startswith(FLOOD_KEYS)])
