@@ -41,3 +41,14 @@ def test_ensemble_on_two_processes_equals_single_runs():
     assert np.max(np.abs(runs[0].q - runs[1].q)) > 1e-3
     with pytest.raises(ValueError, match="workers = 0"):
         run_ensemble(spec, scenarios, workers=0)
+
+
+def test_scenarios_sharing_one_model_build_equal_fresh_builds():
+    """run_ensemble's chunks reuse one model build for their scenarios (the sway swapped in, the damping
+    cache reset): each trajectory equal to the scenario run on a fresh build, in the scenarios' order."""
+    spec = EnsembleSpec(load_lift_case(ROOT / "config" / "highrise.yaml"), n_modes=1)
+    scenarios = random_scenarios(3, seed=5)
+    runs = run_ensemble(spec, scenarios, workers=1)
+    assert [r.scenario for r in runs] == scenarios
+    for sc, r in zip(scenarios, runs, strict=True):
+        np.testing.assert_array_equal(r.q, run_scenario(spec, sc).q)
