@@ -706,3 +706,18 @@ class CompiledModel:
         self.n_rhs += 1
         out = rhs(self.data, fb, xi, ca, np.ascontiguousarray(x, dtype=np.float64), self.cv, self.cv_len, self.cv_state)
         return out
+
+
+def _purge_stale_cache() -> None:
+    """Cached kernel entries compiled from other sources go before anything loads them (:mod:`.kernel_cache`)."""
+    from pathlib import Path
+
+    from liftsim_ros.physics.kernel_cache import purge_if_sources_changed
+
+    cache = getattr(rhs, "_cache", None)
+    path = getattr(cache, "_cache_path", None)
+    if path:
+        purge_if_sources_changed(path, Path(__file__).resolve().parent)
+
+
+_purge_stale_cache()

@@ -1,0 +1,62 @@
+"""Keeps numba's on-disk cache of the compiled kernel consistent with the kernel's sources.
+
+numba keys a cached function by its own source file's timestamp only. The compiled step
+loop (:mod:`.kernel_loop`) inlines the modal step (:mod:`.kernel_steps`), which inlines the
+assembly (:mod:`.kernel`), so after an edit of ``kernel.py`` a cached step loop would still
+run the old assembly, silently. :func:`purge_if_sources_changed` hashes every
+``kernel*.py`` of this package and, when the hash differs from the one stamped beside the
+cache, deletes the cached kernel entries there (they recompile on first use) and stamps the
+new hash. A fresh clone has no cache, so it only writes the stamp.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+STAMP_NAME = "liftsim_kernel_sources.sha256"
+_done: set[str] = set()
+
+
+def sources_digest(package_dir: Path) -> str:
+    """SHA-256 over the names and bytes of the package's ``kernel*.py`` files, in name order."""
+    h = hashlib.sha256()
+    for path in sorted(package_dir.glob("kernel*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def purge_if_sources_changed(cache_dir: str | Path, package_dir: Path) -> int:
+    """Delete the cached ``kernel*`` entries in ``cache_dir`` if the sources changed since the stamp.
+
+    Returns the number of files removed (0 when the stamp matches). Once per process and
+    directory; an unwritable cache directory is left alone (numba then caches elsewhere or
+    not at all).
+    """
+    cache = Path(cache_dir)
+    if str(cache) in _done:
+        return 0
+    _done.add(str(cache))
+    digest = sources_digest(package_dir)
+    stamp = cache / STAMP_NAME
+    try:
+        if stamp.read_text().strip() == digest:
+            return 0
+    except OSError:
+        pass
+    removed = 0
+    try:
+        for entry in list(cache.glob("kernel*.nbi")) + list(cache.glob("kernel*.nbc")):
+            try:
+                entry.unlink()
+                removed += 1
+            except FileNotFoundError:  # another process purged it first
+                pass
+        cache.mkdir(parents=True, exist_ok=True)
+        tmp = stamp.with_suffix(f".{digest[:8]}.tmp")
+        tmp.write_text(digest + "\n")
+        tmp.replace(stamp)
+    except OSError:
+        pass
+    return removed
