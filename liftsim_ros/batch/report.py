@@ -474,11 +474,13 @@ def _case_clearances(custom: dict[str, str]) -> Any:
         return None
 
 
-def make_report(bag: str | Path, out_dir: str | Path, clearances: Any = None) -> Report:
+def make_report(bag: str | Path, out_dir: str | Path, clearances: Any = None, findings: Any = None) -> Report:
     """Write the PNGs into ``out_dir`` (created) and return them with the summary lines.
 
     ``clearances`` (:class:`~liftsim_ros.physics.clearances.Clearances`) draws the clearance lines on
     the displacement and envelope plots; None: the case named in the bag's metadata, if it can be read.
+    ``findings`` (:class:`~liftsim_ros.batch.findings.Findings` of this bag): used instead of reading
+    them again from the bag.
     """
     from liftsim_ros.physics.ride_quality import format_table
 
@@ -601,7 +603,9 @@ def make_report(bag: str | Path, out_dir: str | Path, clearances: Any = None) ->
     if monitor_names:
         from liftsim_ros.batch.findings import read_findings
 
-        rep.lines += ["", read_findings(bag).text()]  # the monitors' episodes in words, verdict first
+        if findings is None:  # (the demo passes the findings it has already read from this bag)
+            findings = read_findings(bag)
+        rep.lines += ["", findings.text()]  # the monitors' episodes in words, verdict first
     rep.lines += ["", "plots:"] + [f"  {p}" for p in rep.files]
     return rep
 

@@ -103,7 +103,7 @@ def write_index(
     pages: list[tuple[str, Findings, list[str]]] = []
     for label, bag, f in runs:
         sub = report / Path(bag).name
-        rep = make_report(bag, sub, clearances)
+        rep = make_report(bag, sub, clearances, findings=f)
         pages.append((label, f, [str(p.relative_to(report)) for p in rep.files]))
     index = report / "index.html"
     index.write_text(render_index(title, sway_lines, pages, table), encoding="utf-8")
