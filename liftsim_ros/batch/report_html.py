@@ -87,6 +87,13 @@ def render_index(
     return "\n".join(parts) + "\n"
 
 
+def _plot_run(bag: str, out_dir: str, clearances: Any, findings: Findings) -> list[str]:
+    """One run's plots (:func:`~liftsim_ros.batch.report.make_report`): the files written."""
+    from liftsim_ros.batch.report import make_report
+
+    return [str(p) for p in make_report(bag, out_dir, clearances, findings=findings).files]
+
+
 def write_index(
     out: str | Path,
     runs: Sequence[tuple[str, Path, Findings]],
@@ -95,16 +102,25 @@ def write_index(
     clearances: Any = None,
     title: str = "liftsim demo: the ropes under building sway, without and with the controller",
 ) -> Path:
-    """Plots of every run into ``<out>/report/<run>/`` and ``<out>/report/index.html``; returns the page."""
-    from liftsim_ros.batch.report import make_report
+    """Plots of every run into ``<out>/report/<run>/`` and ``<out>/report/index.html``; returns the page.
+    Two or more runs are plotted side by side, one spawned process each (on a machine with 2+ cores)."""
+    import os
 
     report = Path(out) / "report"
     report.mkdir(parents=True, exist_ok=True)
+    jobs = [(str(bag), str(report / Path(bag).name), clearances, f) for _, bag, f in runs]
+    if len(jobs) > 1 and (os.cpu_count() or 1) >= 2:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1), mp_context=ctx) as pool:
+            files = list(pool.map(_plot_run, *zip(*jobs, strict=True)))
+    else:
+        files = [_plot_run(*job) for job in jobs]
     pages: list[tuple[str, Findings, list[str]]] = []
-    for label, bag, f in runs:
-        sub = report / Path(bag).name
-        rep = make_report(bag, sub, clearances, findings=f)
-        pages.append((label, f, [str(p.relative_to(report)) for p in rep.files]))
+    for (label, _, f), run_files in zip(runs, files, strict=True):
+        pages.append((label, f, [str(Path(p).relative_to(report)) for p in run_files]))
     index = report / "index.html"
     index.write_text(render_index(title, sway_lines, pages, table), encoding="utf-8")
     return index
