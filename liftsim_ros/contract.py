@@ -34,8 +34,6 @@ class QoS:
 
 
 SENSOR_QOS = QoS(depth=50, reliability="reliable", durability="volatile")
-#: the raw accelerometer input: 1 s of a 1 kHz sensor between two reads of a busy subscriber
-ACCEL_QOS = QoS(depth=1000, reliability="reliable", durability="volatile")
 STATE_QOS = QoS(depth=10)
 LATCHED_QOS = QoS(depth=1, durability="transient_local")
 
@@ -77,7 +75,7 @@ TOPICS: tuple[Topic, ...] = (
         "live sensor rate (e.g. 50 Hz)",
         "m/s^2",
         "building",
-        ACCEL_QOS,
+        SENSOR_QOS,
         "building sensors / zenoh_bridge",
         "top-floor accelerometer: linear_acceleration x in-plane, y out-of-plane (input in live mode)",
     ),
