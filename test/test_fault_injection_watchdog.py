@@ -114,7 +114,11 @@ def test_overloaded_twin_resyncs_instead_of_holding_the_executor():
         assert _until(lambda: twin.resyncs > resyncs, 30.0)
         assert twin.core is not core and twin.skipped_backlog_s - skipped > 2.0
         level, message, values = twin.status.current()
-        assert level >= 1 and "overloaded" in message and values["resyncs"] == twin.resyncs
+        assert level >= 1 and values["resyncs"] == twin.resyncs, message
+        # the overloaded WARN is among the twin's checks (the published message is the worst one, and
+        # on a loaded host the lag's ERROR may outrank it)
+        checks = twin._health_checks()
+        assert any(lvl >= 1 and "overloaded" in why for lvl, why in checks), (message, checks)
         n = probe.count("/twin/car/imu")
         assert _until(lambda: probe.count("/twin/car/imu") > n + 20, 30.0)  # serving again
         stamps = [m.time_to_ns(x.header.stamp) for x in probe.get("/twin/car/imu")]
