@@ -201,3 +201,18 @@ def test_compiled_steppers_follow_the_reference(variant):
             assert a.slack.episodes == b.slack.episodes
         assert scale > 1e-3
         assert worst <= rel * scale, f"{cls.__name__} {kw}: compiled vs numpy {worst:.2e} of {scale:.2e}"
+
+
+def test_kernel_ref_names_a_field_of_the_wrong_type():
+    """The compiled functions take the model data as one structref (kernel_ref); data whose field has another
+    numba type than the structref's is refused with the field's name, not compiled into a second variant."""
+    from liftsim_ros.physics.kernel import KERNEL_REF_FIELDS, kernel_ref
+
+    model, _ = _build("1to1_thesis", True)
+    data = CompiledModel(model).constants
+    assert [name for name, _ in KERNEL_REF_FIELDS] == list(data._fields)
+    kernel_ref(data)  # a built model's data has the structref's types
+    with pytest.raises(TypeError, match=r"KernelData\.nz_row: array\(int32, 1d, C\)"):
+        kernel_ref(data._replace(nz_row=data.nz_row.astype(np.int32)))
+    with pytest.raises(TypeError, match=r"KernelData\.M0: array\(float64, 2d, F\)"):
+        kernel_ref(data._replace(M0=np.asfortranarray(data.M0)))

@@ -48,7 +48,7 @@ from scipy.integrate import solve_ivp
 from liftsim_ros.physics.builders import LiftInputs, build_lift
 from liftsim_ros.physics.config import LiftCase, load_lift_case
 from liftsim_ros.physics.galerkin import shape_matrix
-from liftsim_ros.physics.kernel import IntArray, KernelData, assemble
+from liftsim_ros.physics.kernel import IntArray, KernelRef, assemble
 from liftsim_ros.physics.kernel_steps import generalized_eigh
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
 from liftsim_ros.physics.modal_stepper import ModalStepper
@@ -175,7 +175,7 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def _replay_assembly(d: KernelData, fbs: Array, xis: Array, cars: Array, cv: Array, cvl: Array, cvs: IntArray) -> float:
+def _replay_assembly(d: KernelRef, fbs: Array, xis: Array, cars: Array, cv: Array, cvl: Array, cvs: IntArray) -> float:
     s = 0.0
     for k in range(fbs.shape[0]):
         M, _, K, _, _ = assemble(d, fbs[k], xis[k], cars[k], cv, cvl, cvs)

@@ -9,7 +9,8 @@ assembly touches only their non-zeros. The steppers' compiled steps are in
 Data passed to the compiled functions:
 
 - :class:`KernelData`: everything constant about one model (built once by
-  :func:`kernel_data`);
+  :func:`kernel_data`), handed to the compiled code as one reference, a
+  :class:`KernelRef` (:func:`kernel_ref`; parameters named ``d``);
 - a *frame block* ``fb`` of shape ``(N_FRAME_ROWS, n_sections)``: the rows
   ``ROW_*`` of :class:`~liftsim_ros.physics.model.InputFrame`, plus ``xi``
   (its ``end_xi``, ``(2, n_sections, 2, 3)``) and the car's acceleration;
@@ -23,10 +24,12 @@ The first call compiles (cached on disk by numba, ``cache=True``);
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, TypeAlias
 
 import numba
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 from numpy.typing import NDArray
 
 from liftsim_ros.physics.model import CSlot, InputFrame, KSlot, MSlot, RopeCarModel
@@ -165,6 +168,188 @@ def kernel_data(model: RopeCarModel) -> KernelData:
     )  # fmt: skip
 
 
+# ---------------------------------------------------------------------------------------------
+# the model data as one reference for the compiled code
+# ---------------------------------------------------------------------------------------------
+# A NamedTuple of ~60 arrays is passed to a compiled function as ~420 scalar arguments, with a
+# reference-count update per array: about 1 us per call between compiled functions (a hundred calls a
+# step) and most of the compile time (every call site lowers the whole list). A numba structref is
+# one pointer. :class:`KernelData` stays the Python-side record (tests, readable fields); the
+# compiled functions take the :class:`KernelRef` that :func:`kernel_ref` builds from it.
+@structref.register
+class KernelRefType(types.StructRef):
+    """The numba type of :class:`KernelRef` (fields as :data:`KERNEL_REF_FIELDS`)."""
+
+    def preprocess_fields(self, fields: tuple[tuple[str, types.Type], ...]) -> tuple[tuple[str, types.Type], ...]:
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class _KernelRefProxy(structref.StructRefProxy):
+    """A model's :class:`KernelData` as one numba structref (what the compiled functions take)."""
+
+
+if TYPE_CHECKING:
+    #: for the type checker the handle reads as the data it holds (the compiled code reads its fields)
+    KernelRef: TypeAlias = KernelData
+else:
+    KernelRef = _KernelRefProxy
+
+
+_I, _F = types.int64, types.float64
+
+
+def _ai(ndim: int) -> types.Array:
+    return types.Array(types.int64, ndim, "C")
+
+
+def _af(ndim: int) -> types.Array:
+    return types.Array(types.float64, ndim, "C")
+
+
+#: name and numba type of every field, in :class:`KernelData` order (``test_kernel`` holds them equal
+#: to the types of a built model's data)
+KERNEL_REF_FIELDS: tuple[tuple[str, types.Type], ...] = (
+    ("n", _I),
+    ("ne", _I),
+    ("n_sec", _I),
+    ("nv", _I),
+    ("vb", _I),
+    ("nonlinear", _I),
+    ("slack_clip", _I),
+    ("nz_target", _ai(1)),
+    ("nz_row", _ai(1)),
+    ("nz_col", _ai(1)),
+    ("nz_coef", _ai(1)),
+    ("nz_val", _af(1)),
+    ("ga0_sec", _ai(1)),
+    ("ga0_row", _ai(1)),
+    ("ga0_col", _ai(1)),
+    ("ga0_val", _af(1)),
+    ("M0", _af(2)),
+    ("C0", _af(2)),
+    ("K0", _af(2)),
+    ("slot_pl", _ai(1)),
+    ("slot_sec", _ai(1)),
+    ("slot_end", _ai(1)),
+    ("slot_ground", _ai(1)),
+    ("j_dof", _ai(1)),
+    ("j_pl", _ai(1)),
+    ("j_sec", _ai(1)),
+    ("j_end", _ai(1)),
+    ("j_k", _af(1)),
+    ("j_c", _af(1)),
+    ("j_to_building", _ai(1)),
+    ("nm_total", _af(1)),
+    ("n_ropes", _af(1)),
+    ("mpl", _af(1)),
+    ("zeta_lat", _af(2)),
+    ("nEA", _af(1)),
+    ("ea_one", _af(1)),
+    ("ratio", _af(1)),
+    ("k_series", _af(1)),
+    ("has_series", _I),
+    ("ext", _ai(3)),
+    ("A0", _af(2)),
+    ("grouped", _I),
+    ("G", _af(2)),
+    ("lead", _ai(1)),
+    ("inc", _af(2)),
+    ("KV", _af(3)),
+    ("MV", _af(3)),
+    ("lump", _I),
+    ("rigid", _af(1)),
+    ("has_rigid", _I),
+    ("ff_dof", _I),
+    ("sd", _af(2)),
+    ("has_sd", _I),
+    ("general_vertical", _I),
+    ("kv_extra", _af(2)),
+    ("mv_sqrt", _af(1)),
+    ("zeta_v", _F),
+    ("cv_threshold", _F),
+    ("f1_eps", _af(1)),
+    ("f1_ratio", _af(1)),
+)
+structref.define_boxing(KernelRefType, _KernelRefProxy)
+KERNEL_REF_TYPE = KernelRefType(list(KERNEL_REF_FIELDS))
+
+
+@numba.njit(cache=True)
+def _new_ref(d: KernelData) -> KernelRef:
+    r = structref.new(KERNEL_REF_TYPE)  # type: ignore[call-arg,var-annotated]  # (a numba intrinsic)
+    r.n = d.n
+    r.ne = d.ne
+    r.n_sec = d.n_sec
+    r.nv = d.nv
+    r.vb = d.vb
+    r.nonlinear = d.nonlinear
+    r.slack_clip = d.slack_clip
+    r.nz_target = d.nz_target
+    r.nz_row = d.nz_row
+    r.nz_col = d.nz_col
+    r.nz_coef = d.nz_coef
+    r.nz_val = d.nz_val
+    r.ga0_sec = d.ga0_sec
+    r.ga0_row = d.ga0_row
+    r.ga0_col = d.ga0_col
+    r.ga0_val = d.ga0_val
+    r.M0 = d.M0
+    r.C0 = d.C0
+    r.K0 = d.K0
+    r.slot_pl = d.slot_pl
+    r.slot_sec = d.slot_sec
+    r.slot_end = d.slot_end
+    r.slot_ground = d.slot_ground
+    r.j_dof = d.j_dof
+    r.j_pl = d.j_pl
+    r.j_sec = d.j_sec
+    r.j_end = d.j_end
+    r.j_k = d.j_k
+    r.j_c = d.j_c
+    r.j_to_building = d.j_to_building
+    r.nm_total = d.nm_total
+    r.n_ropes = d.n_ropes
+    r.mpl = d.mpl
+    r.zeta_lat = d.zeta_lat
+    r.nEA = d.nEA
+    r.ea_one = d.ea_one
+    r.ratio = d.ratio
+    r.k_series = d.k_series
+    r.has_series = d.has_series
+    r.ext = d.ext
+    r.A0 = d.A0
+    r.grouped = d.grouped
+    r.G = d.G
+    r.lead = d.lead
+    r.inc = d.inc
+    r.KV = d.KV
+    r.MV = d.MV
+    r.lump = d.lump
+    r.rigid = d.rigid
+    r.has_rigid = d.has_rigid
+    r.ff_dof = d.ff_dof
+    r.sd = d.sd
+    r.has_sd = d.has_sd
+    r.general_vertical = d.general_vertical
+    r.kv_extra = d.kv_extra
+    r.mv_sqrt = d.mv_sqrt
+    r.zeta_v = d.zeta_v
+    r.cv_threshold = d.cv_threshold
+    r.f1_eps = d.f1_eps
+    r.f1_ratio = d.f1_ratio
+    return r
+
+
+def kernel_ref(data: KernelData) -> KernelRef:
+    """The compiled functions' handle on ``data`` (a :class:`KernelRef`; checks every field's type)."""
+    for (name, want), value in zip(KERNEL_REF_FIELDS, data, strict=True):
+        got = numba.typeof(value)
+        if got != want:
+            raise TypeError(f"KernelData.{name}: {got}, the compiled kernel needs {want}")
+    ref: KernelRef = _new_ref(data)
+    return ref
+
+
 def frame_block(fr: InputFrame) -> tuple[Array, Array, float]:
     """An input frame as (frame block ``(N_FRAME_ROWS, n_sections)``, end_xi, car acceleration)."""
     fb = np.array(
@@ -181,6 +366,41 @@ def frame_block(fr: InputFrame) -> tuple[Array, Array, float]:
 # compiled pieces
 # ---------------------------------------------------------------------------------------------
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+#: the small dense products of a step: loops the compiler may reorder (sums in any order, fused
+#: multiply-adds; no assumption about NaN or infinity, so the non-finite checks still see them). A
+#: 35×35 BLAS call costs more in its call and its result's allocation than in its arithmetic.
+_jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
+
+
+@_jit_sum
+def matvec_into(A: Array, x: Array, out: Array) -> None:
+    """out ← A x (A C-contiguous)."""
+    for i in range(A.shape[0]):
+        s = 0.0
+        for j in range(A.shape[1]):
+            s += A[i, j] * x[j]
+        out[i] = s
+
+
+@_jit_sum
+def matvec(A: Array, x: Array) -> Array:
+    """A x (A C-contiguous), a new array."""
+    out = np.empty(A.shape[0])
+    matvec_into(A, x, out)
+    return out
+
+
+@_jit_sum
+def affine_force(F: Array, C: Array, K: Array, q: Array, v: Array) -> Array:
+    """F − C v − K q in one pass over C and K."""
+    n = F.size
+    out = np.empty(n)
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += C[i, j] * v[j] + K[i, j] * q[j]
+        out[i] = F[i] - s
+    return out
 
 
 @_jit
@@ -230,7 +450,7 @@ def lu_solve(lu: Array, piv: IntArray, b: Array) -> Array:
 
 
 @_jit
-def coefficients(d: KernelData, fb: Array) -> Array:
+def coefficients(d: KernelRef, fb: Array) -> Array:
     """[cm, cc, ck] flat, as :meth:`RopeCarModel.coefficients`."""
     n_sec = d.n_sec
     out = np.empty(n_sec * 12)
@@ -270,7 +490,7 @@ def coefficients(d: KernelData, fb: Array) -> Array:
 
 
 @_jit
-def boundary_motion(d: KernelData, xi: Array) -> Array:
+def boundary_motion(d: KernelRef, xi: Array) -> Array:
     """Prescribed end motion per slot, ``(n_slots, 3)``."""
     ns = d.slot_pl.size
     out = np.zeros((ns, 3))
@@ -282,7 +502,7 @@ def boundary_motion(d: KernelData, xi: Array) -> Array:
 
 
 @_jit
-def axial_stiffness(d: KernelData, fb: Array) -> Array:
+def axial_stiffness(d: KernelRef, fb: Array) -> Array:
     out = np.empty(d.n_sec)
     for i in range(d.n_sec):
         rope = d.nEA[i] / (d.ratio[i] * fb[ROW_L, i])
@@ -366,7 +586,7 @@ def _cholesky_inverse(M: Array) -> Array:
 
 
 @_jit
-def _vertical_damping(d: KernelData, kv: Array, mv: Array) -> Array:
+def _vertical_damping(d: KernelRef, kv: Array, mv: Array) -> Array:
     """As :meth:`RopeCarModel.vertical_damping` (modal ratio ζ_long on the vertical modes)."""
     nv = d.nv
     if d.zeta_v == 0.0:
@@ -402,7 +622,7 @@ def _vertical_damping(d: KernelData, kv: Array, mv: Array) -> Array:
 
 @_jit
 def assemble(
-    d: KernelData, fb: Array, xi: Array, car_acc: float, cv: Array, cv_len: Array, cv_state: IntArray
+    d: KernelRef, fb: Array, xi: Array, car_acc: float, cv: Array, cv_len: Array, cv_state: IntArray
 ) -> tuple[Array, Array, Array, Array, Array]:
     """M, C, K, F and the boundary displacements (n_slots,), as :meth:`RopeCarModel.matrices`."""
     n = d.n
@@ -485,7 +705,7 @@ def assemble(
 
 
 @_jit
-def _clipped(d: KernelData, fb: Array, e: Array) -> tuple[Array, NDArray[np.bool_]]:
+def _clipped(d: KernelRef, fb: Array, e: Array) -> tuple[Array, NDArray[np.bool_]]:
     n_sec = d.n_sec
     slack = np.zeros(n_sec, dtype=np.bool_)
     if not d.slack_clip:
@@ -510,7 +730,7 @@ def _clipped(d: KernelData, fb: Array, e: Array) -> tuple[Array, NDArray[np.bool
 
 
 @_jit
-def strain_parts(d: KernelData, fb: Array, q: Array, bnd0: Array) -> tuple[Array, Array, Array]:
+def strain_parts(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> tuple[Array, Array, Array]:
     """(e, slope, A0 a) as ``RopeCarModel._strain_parts`` (A0 a of shape (2, n_sec, N + 2))."""
     n, n_sec = d.n, d.n_sec
     nb = d.ext.shape[2]
@@ -556,7 +776,7 @@ def strain_parts(d: KernelData, fb: Array, q: Array, bnd0: Array) -> tuple[Array
 
 
 @_jit
-def nonlinear_force(d: KernelData, fb: Array, q: Array, bnd0: Array) -> Array:
+def nonlinear_force(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> Array:
     n = d.n
     out = np.zeros(n)
     if not d.nonlinear:
@@ -581,7 +801,7 @@ def nonlinear_force(d: KernelData, fb: Array, q: Array, bnd0: Array) -> Array:
 
 
 @_jit
-def nonlinear_jacobian(d: KernelData, fb: Array, q: Array, bnd0: Array) -> Array:
+def nonlinear_jacobian(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> Array:
     n, n_sec = d.n, d.n_sec
     J = np.zeros((n, n))
     if not d.nonlinear:
@@ -629,10 +849,10 @@ def nonlinear_jacobian(d: KernelData, fb: Array, q: Array, bnd0: Array) -> Array
 
 @_jit
 def residual_force(
-    d: KernelData, fb: Array, M: Array, C: Array, K: Array, F: Array, bnd0: Array, q: Array, v: Array
+    d: KernelRef, fb: Array, M: Array, C: Array, K: Array, F: Array, bnd0: Array, q: Array, v: Array
 ) -> Array:
     """R(t, q, v) = F − C v − K q + f_nl(q)."""
-    r = F - C @ v - K @ q
+    r = affine_force(F, C, K, q, v)
     if d.nonlinear:
         r += nonlinear_force(d, fb, q, bnd0)
     return r
@@ -640,13 +860,13 @@ def residual_force(
 
 @_jit
 def rhs(
-    d: KernelData, fb: Array, xi: Array, car_acc: float, x: Array, cv: Array, cv_len: Array, cv_state: IntArray
+    d: KernelRef, fb: Array, xi: Array, car_acc: float, x: Array, cv: Array, cv_len: Array, cv_state: IntArray
 ) -> Array:
     """ẋ = f(t, x) for x = [q, q̇], as :meth:`RopeCarModel.rhs`."""
     n = d.n
     M, C, K, F, bnd0 = assemble(d, fb, xi, car_acc, cv, cv_len, cv_state)
     q, v = x[:n].copy(), x[n:].copy()
-    f = F - C @ v - K @ q
+    f = affine_force(F, C, K, q, v)
     f += nonlinear_force(d, fb, q, bnd0)
     out = np.empty(2 * n)
     out[:n] = v
@@ -656,7 +876,7 @@ def rhs(
 
 
 @_jit
-def tension_totals(d: KernelData, fb: Array, q: Array, bnd0: Array) -> Array:
+def tension_totals(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> Array:
     """Total tension per rope of each section (quasi-static minimum + EA e, before clipping), N."""
     out = np.empty(d.n_sec)
     for i in range(d.n_sec):
@@ -677,7 +897,8 @@ class CompiledModel:
 
     def __init__(self, model: RopeCarModel):
         self.model = model
-        self.data = kernel_data(model)
+        self.constants = kernel_data(model)
+        self.data = kernel_ref(self.constants)
         nv, n_sec = model.n_vert, model.params.n_sections
         self.cv = np.zeros((nv, nv))
         self.cv_len = np.ones(n_sec)

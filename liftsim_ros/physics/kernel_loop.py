@@ -22,7 +22,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from liftsim_ros.physics.kernel import ROW_TB, ROW_TT, KernelData
+from liftsim_ros.physics.kernel import ROW_TB, ROW_TT, KernelRef
 from liftsim_ros.physics.kernel_frames import FrameData, frame_into
 from liftsim_ros.physics.kernel_steps import (
     CODE_ACCEPTED,
@@ -265,7 +265,7 @@ def _emit(
 
 @_jit
 def modal_advance(
-    d: KernelData,
+    d: KernelRef,
     fd: FrameData,
     dd: DriveData,
     sw: SwayData,

@@ -17,13 +17,14 @@ from numpy.typing import NDArray
 from liftsim_ros.physics.kernel import (
     ROW_TB,
     ROW_TT,
-    KernelData,
+    KernelRef,
     _cholesky_inverse,
     assemble,
     axial_stiffness,
     jacobi_rotate,
     lu_factor,
     lu_solve,
+    matvec,
     nonlinear_force,
     nonlinear_jacobian,
     residual_force,
@@ -32,10 +33,13 @@ from liftsim_ros.physics.kernel import (
 )
 
 Array = NDArray[np.float64]
+#: the three nodes' arrays of a step (start, midpoint, end)
+Nodes = tuple[Array, Array, Array]
 
 CODE_ACCEPTED, CODE_TOO_INACCURATE, CODE_NOT_CONVERGED, CODE_NON_FINITE, CODE_NOT_POSITIVE = range(5)
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
 
 
 # ---- eigen-decomposition, warm-started -----------------------------------------------------
@@ -162,7 +166,7 @@ def propagators(om2: Array, dmp: Array, tau: Array) -> tuple[Array, Array]:
 
 # ---- the energy balance (liftsim_ros.physics.energy_balance, compiled) ---------------------------
 @_jit
-def stretching_energy(d: KernelData, fb: Array, q: Array, bnd0: Array) -> float:
+def stretching_energy(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> float:
     """U beyond the linear vertical springs, J (``energy_balance.stretching_energy_j``)."""
     if not d.nonlinear:
         return 0.0
@@ -182,13 +186,28 @@ def stretching_energy(d: KernelData, fb: Array, q: Array, bnd0: Array) -> float:
     return total
 
 
-@_jit
-def _energy(d: KernelData, fb: Array, M: Array, K: Array, b: Array, q: Array, v: Array) -> float:
-    return float(0.5 * (v @ (M @ v)) + 0.5 * (q @ (K @ q))) + stretching_energy(d, fb, q, b)
+@_jit_sum
+def quad_form(A: Array, x: Array, y: Array) -> float:
+    """xᵀ A y (A C-contiguous)."""
+    total = 0.0
+    for i in range(A.shape[0]):
+        s = 0.0
+        for j in range(A.shape[1]):
+            s += A[i, j] * y[j]
+        total += x[i] * s
+    return total
+
+
+@_jit_sum
+def dot(x: Array, y: Array) -> float:
+    s = 0.0
+    for i in range(x.size):
+        s += x[i] * y[i]
+    return s
 
 
 @_jit
-def _any_slack(d: KernelData, fb: Array, q: Array, b: Array) -> bool:
+def _any_slack(d: KernelRef, fb: Array, q: Array, b: Array) -> bool:
     e, _, _ = strain_parts(d, fb, q, b)
     for i in range(d.n_sec):
         if e[i] < -min(fb[ROW_TT, i], fb[ROW_TB, i]) / d.ea_one[i]:
@@ -198,22 +217,32 @@ def _any_slack(d: KernelData, fb: Array, q: Array, b: Array) -> bool:
 
 @_jit
 def step_balance(
-    d: KernelData, fbs: Array, Ms: Array, Cs: Array, Ks: Array, Fs: Array, bs: Array, qs: Array, vs: Array, h: float
+    d: KernelRef, fbs: Array, Ms: Nodes, Cs: Nodes, Ks: Nodes, Fs: Nodes, bs: Nodes, qs: Nodes, vs: Nodes, h: float
 ) -> tuple[bool, float, float, float]:
-    """(slack, residual ΔE − ∫P dt, max |E|, ∫|P| dt) over a step's three nodes (``energy_balance.step_balance``)."""
+    """(slack, residual ΔE − ∫P dt, max |E|, ∫|P| dt) over a step's three nodes (``energy_balance.step_balance``).
+
+    ``Ms`` … ``vs``: each a tuple of the three nodes' arrays (start, midpoint, end); ``fbs`` their frame blocks.
+    """
     if d.nonlinear and d.slack_clip:
         for i in range(3):
             if _any_slack(d, fbs[i], qs[i], bs[i]):
                 return True, 0.0, 0.0, 0.0
+    # e[i, j]: the energy of state i with node j's matrices (the explicit time derivative at fixed state)
     e = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
-            e[i, j] = _energy(d, fbs[j], Ms[j], Ks[j], bs[j], qs[i], vs[i])
+            e[i, j] = (
+                0.5 * quad_form(Ms[j], vs[i], vs[i])
+                + 0.5 * quad_form(Ks[j], qs[i], qs[i])
+                + stretching_energy(d, fbs[j], qs[i], bs[j])
+            )
     d_dt = np.array([[-3.0, 4.0, -1.0], [-1.0, 0.0, 1.0], [1.0, -4.0, 3.0]]) / h
     p = np.empty(3)
     for i in range(3):
-        k_a = 0.5 * (Ks[i] - Ks[i].T)
-        p[i] = vs[i] @ (Fs[i] - Cs[i] @ vs[i] - k_a @ qs[i]) + d_dt[i] @ e[i]
+        v, q, K = vs[i], qs[i], Ks[i]
+        # v · (F − C v − K_a q), K_a = (K − Kᵀ)/2 the circulatory part
+        power = dot(v, Fs[i]) - quad_form(Cs[i], v, v) - 0.5 * (quad_form(K, v, q) - quad_form(K, q, v))
+        p[i] = power + d_dt[i, 0] * e[i, 0] + d_dt[i, 1] * e[i, 1] + d_dt[i, 2] * e[i, 2]
     work = h / 6.0 * (p[0] + 4.0 * p[1] + p[2])
     return (
         False,
@@ -223,10 +252,26 @@ def step_balance(
     )
 
 
+@_jit_sum
+def modal_load(phit: Array, phit_m: Array, r: Array, v: Array, q: Array, twod: Array, om2: Array) -> Array:
+    """The modal load g = Φᵀ r + 2D Φᵀ M̄ v + Ω² Φᵀ M̄ q (the residual plus the modal part the propagator
+    takes out), one pass over Φᵀ and Φᵀ M̄."""
+    n = phit.shape[0]
+    g = np.empty(n)
+    for k in range(n):
+        sr, sv, sq = 0.0, 0.0, 0.0
+        for j in range(phit.shape[1]):
+            sr += phit[k, j] * r[j]
+            sv += phit_m[k, j] * v[j]
+            sq += phit_m[k, j] * q[j]
+        g[k] = sr + twod[k] * sv + om2[k] * sq
+    return g
+
+
 # ---- the modal step --------------------------------------------------------------------------
 @_jit
 def modal_step(
-    d: KernelData,
+    d: KernelRef,
     fbs: Array,
     xis: Array,
     cars: Array,
@@ -307,12 +352,12 @@ def modal_step(
         phit_m = phi.T @ Mm
     tau = np.array([0.5 * h, h])
     ec, es = propagators(om2, dmp, tau)
-    eta0, deta0 = phit_m @ q0, phit_m @ v0
+    eta0, deta0 = matvec(phit_m, q0), matvec(phit_m, v0)
     twod = 2.0 * dmp
     dM0, dM1 = Mm - M0, Mm - M1  # (and M̄ − M(tm) = 0)
 
-    r0 = residual_force(d, fbs[0], M0, C0, K0, F0, b0, q0, v0) + dM0 @ a0
-    g0 = phit @ r0 + twod * (phit_m @ v0) + om2 * (phit_m @ q0)
+    r0 = residual_force(d, fbs[0], M0, C0, K0, F0, b0, q0, v0) + matvec(dM0, a0)
+    g0 = modal_load(phit, phit_m, r0, v0, q0, twod, om2)
     eta1 = eta0.copy()
     last_change = np.inf
     iters = 0
@@ -323,9 +368,9 @@ def modal_step(
     for it in range(max_iter):
         iters += 1
         rm = residual_force(d, fbs[1], Mm, Cm, Km, Fm, bm, qm, vm)
-        gm = phit @ rm + twod * (phit_m @ vm) + om2 * (phit_m @ qm)
-        r1 = residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1) + dM1 @ a1
-        g1 = phit @ r1 + twod * (phit_m @ v1) + om2 * (phit_m @ q1)
+        gm = modal_load(phit, phit_m, rm, vm, qm, twod, om2)
+        r1 = residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1) + matvec(dM1, a1)
+        g1 = modal_load(phit, phit_m, r1, v1, q1, twod, om2)
         c1 = (-3.0 * g0 + 4.0 * gm - g1) / h
         c2 = 4.0 * (g0 - 2.0 * gm + g1) / (h * h)
         p2 = 0.5 * c2 / om2
@@ -340,9 +385,9 @@ def modal_step(
                 eta[m, k] = y + p0[k] + p1[k] * t + p2[k] * t * t
                 deta[m, k] = dy + p1[k] + 2.0 * p2[k] * t
                 ddeta[m, k] = g0[k] + c1[k] * t + 0.5 * c2[k] * t * t - twod[k] * deta[m, k] - om2[k] * eta[m, k]
-        qq, vv, aa = eta @ phit, deta @ phit, ddeta @ phit
-        qm, vm = qq[0].copy(), vv[0].copy()
-        q1, v1, a1 = qq[1].copy(), vv[1].copy(), aa[1].copy()
+        # back to the DOFs (q = Φ η) at the midpoint and the end (the midpoint acceleration is not needed)
+        qm, vm = matvec(phi, eta[0]), matvec(phi, deta[0])
+        q1, v1, a1 = matvec(phi, eta[1]), matvec(phi, deta[1]), matvec(phi, ddeta[1])
         change = np.inf
         if it:
             change = np.max(np.abs(eta[1] - eta1))
@@ -363,7 +408,7 @@ def modal_step(
     p0l = (g0 - twod * p1l) / om2
     y0l, dy0l = eta0 - p0l, deta0 - p1l
     eta1l = ec[1] * y0l + es[1] * (dy0l + dmp * y0l) + p0l + p1l * h
-    err_q = phi @ (eta1 - eta1l)
+    err_q = matvec(phi, eta1 - eta1l)
     err = 0.0
     for k in range(n):
         e = abs(err_q[k]) / (atol + rtol * abs(q1[k]))
@@ -371,23 +416,10 @@ def modal_step(
             err = e
     bal = empty.copy()
     if energy_mode != 0:
-        nodes = (M0, Mm, M1)
-        Ms = np.empty((3, n, n))
-        Cs = np.empty((3, n, n))
-        Ks = np.empty((3, n, n))
-        Fs = np.empty((3, n))
-        bs = np.empty((3, b0.size))
-        for i in range(3):
-            Ms[i] = nodes[i]
-        Cs[0], Cs[1], Cs[2] = C0, Cm, C1
-        Ks[0], Ks[1], Ks[2] = K0, Km, K1
-        Fs[0], Fs[1], Fs[2] = F0, Fm, F1
-        bs[0], bs[1], bs[2] = b0, bm, b1
-        qs = np.empty((3, n))
-        vs = np.empty((3, n))
-        qs[0], qs[1], qs[2] = q0, qm, q1
-        vs[0], vs[1], vs[2] = v0, vm, v1
-        slack, res, en, work = step_balance(d, fbs, Ms, Cs, Ks, Fs, bs, qs, vs, h)
+        slack, res, en, work = step_balance(
+            d, fbs, (M0, Mm, M1), (C0, Cm, C1), (K0, Km, K1), (F0, Fm, F1), (b0, bm, b1), (q0, qm, q1),
+            (v0, vm, v1), h,
+        )  # fmt: skip
         if slack:
             bal[0] = 0.0
         else:
@@ -406,7 +438,7 @@ def modal_step(
 
 @_jit
 def acceleration(
-    d: KernelData, fb: Array, xi: Array, car: float, cv: Array, cv_len: Array, cv_state: NDArray[np.int64],
+    d: KernelRef, fb: Array, xi: Array, car: float, cv: Array, cv_len: Array, cv_state: NDArray[np.int64],
     q: Array, v: Array,
 ) -> Array:
     """M⁻¹ R(t, q, v) at one frame."""
@@ -419,7 +451,7 @@ def acceleration(
 # ---- the implicit-midpoint step ----------------------------------------------------------------
 @_jit
 def midpoint_step(
-    d: KernelData,
+    d: KernelRef,
     fb: Array,
     xi: Array,
     car: float,

@@ -448,7 +448,8 @@ class MidpointStepper(StepperBase):
         fbs, Ms, Cs, Ks, Fs, bs, qs, vs = bufs
         qs[0], qs[1], qs[2] = q0, qm, q1
         vs[0], vs[1], vs[2] = v0, vm, v1
-        slack, res, en, work = step_balance(cm.data, fbs, Ms, Cs, Ks, Fs, bs, qs, vs, h)
+        nodes = [(a[0], a[1], a[2]) for a in (Ms, Cs, Ks, Fs, bs, qs, vs)]
+        slack, res, en, work = step_balance(cm.data, fbs, *nodes, h)
         for buf in bufs[:6]:  # the end is the next step's start
             buf[0] = buf[2]
         self._bal_t0 = t1
