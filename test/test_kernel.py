@@ -183,6 +183,7 @@ def test_compiled_steppers_follow_the_reference(variant):
     model, inputs = _build(variant, True)
     cases = (
         (ModalStepper, {"energy_check": "off"}, True, 1e-7),
+        (ModalStepper, {"energy_check": "off", "modes": "full"}, True, 1e-7),
         (MidpointStepper, {"dt_s": 0.02}, True, 1e-7),
         (ModalStepper, {}, False, 1e-3),
     )
@@ -216,3 +217,75 @@ def test_kernel_ref_names_a_field_of_the_wrong_type():
         kernel_ref(data._replace(nz_row=data.nz_row.astype(np.int32)))
     with pytest.raises(TypeError, match=r"KernelData\.M0: array\(float64, 2d, F\)"):
         kernel_ref(data._replace(M0=np.asfortranarray(data.M0)))
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_dof_blocks_are_never_coupled_by_the_linear_model(variant):
+    """The block basis's premise (physics/mode_blocks.py): M, C and K have no entry between two DOF blocks in
+    any frame of a trip, the blocks partition the DOFs, and only the stretching Jacobian couples them."""
+    from liftsim_ros.physics.mode_blocks import dof_blocks
+
+    model, inputs = _build(variant, True)
+    starts, dofs = dof_blocks(model)
+    n = model.n_dof
+    assert np.array_equal(np.sort(dofs), np.arange(n)) and starts[0] == 0 and starts[-1] == n
+    assert starts.size - 1 >= 3  # rope sections in both planes, and the vertical DOFs
+    label = np.empty(n, dtype=int)
+    for b in range(starts.size - 1):
+        label[dofs[starts[b] : starts[b + 1]]] = b
+    across = label[:, None] != label[None, :]
+    rng = np.random.default_rng(3)
+    coupled = 0.0
+    for t in np.linspace(0.0, inputs.motion.t_end_s, 7):
+        fr = inputs.frame(float(t))
+        mats, bnd = model.matrices(fr)
+        for name in ("M", "C", "K"):
+            a = getattr(mats, name)
+            assert np.all(a[across] == 0.0), f"{name} couples two blocks at t = {t:.1f} s"
+        q = rng.normal(scale=0.05, size=n)
+        J = model.nonlinear_jacobian(fr, np.concatenate([q, bnd[:, 0]]))
+        coupled = max(coupled, float(np.max(np.abs(J[across]))))
+    assert coupled > 0.0  # the stretching does couple them: it stays in the modal load
+
+
+def test_block_eigh_compiled_equals_numpy_and_is_m_orthonormal():
+    """The block decomposition: compiled equal to the numpy reference, Φᵀ M Φ = I, and Φᵀ K Φ diagonal
+    on the blocks (its off-block part is the coupling the modal load carries)."""
+    from liftsim_ros.physics.modal_stepper import _block_eigh
+
+    starts = np.array([0, 3, 7, 8], dtype=np.int64)
+    dofs = np.array([0, 4, 5, 1, 2, 3, 7, 6], dtype=np.int64)
+    n = 8
+    rng = np.random.default_rng(5)
+    K = rng.normal(size=(n, n))
+    K = K @ K.T + n * np.eye(n)
+    M = np.diag(rng.uniform(1.0, 3.0, size=n))
+    lam, phi = _block_eigh(K, M, starts, dofs)
+    lam_c, phi_c = ks.block_eigh(K, M, starts, dofs)
+    np.testing.assert_allclose(lam_c, lam, rtol=1e-12)
+    for k in range(n):  # eigenvectors up to sign
+        np.testing.assert_allclose(phi_c[:, k] * np.sign(phi_c[:, k] @ phi[:, k]), phi[:, k], atol=1e-12)
+    np.testing.assert_allclose(phi.T @ M @ phi, np.eye(n), atol=1e-12)
+    reduced = phi.T @ K @ phi
+    for b in range(starts.size - 1):
+        sl = slice(starts[b], starts[b + 1])
+        np.testing.assert_allclose(reduced[sl, sl], np.diag(lam[sl]), atol=1e-10 * lam.max())
+
+
+def test_block_and_full_basis_agree_on_a_trip_and_bad_modes_are_refused():
+    model, inputs = _build("1to1_thesis", True, n_modes=4)
+    runs = {}
+    for modes in ("block", "full"):
+        st = ModalStepper(model, inputs, kernel="numba", modes=modes)
+        qs = []
+        for t in np.arange(1.0, 30.0, 1.0):
+            st.advance_to(float(t))
+            qs.append(st.q.copy())
+        runs[modes] = np.array(qs)
+    scale = float(np.max(np.abs(runs["full"])))
+    worst = float(np.max(np.abs(runs["block"] - runs["full"])))
+    assert scale > 1e-3 and worst <= 2e-3 * scale, f"block vs full basis {worst:.2e} of {scale:.2e}"
+    with pytest.raises(ValueError, match=r"modes = 'exact': must be one of 'block', 'full'"):
+        ModalStepper(model, inputs, modes="exact")
+    with pytest.raises(ValueError, match=r"warm_modes = True with modes = 'block'"):
+        ModalStepper(model, inputs, warm_modes=True)

@@ -81,7 +81,9 @@ def test_loop_equals_per_step_trip_sequence_and_warm_modes():
     travel = case.installation.geometry.travel_m
     seq = TripSequence.through([0.0, 0.5 * travel, 0.1 * travel], DriveLimits(3.0, 1.0, 1.2), 1.5, 0.2)
     model, inputs = build_lift(case, seq, HarmonicSway(0.5, 0.28, 0.3, 0.22), CubicModeShape(), moving=True)
-    _same(model, inputs, np.arange(0.0, seq.t_end_s + 1.0, 0.25), warm_modes=True)
+    times = np.arange(0.0, seq.t_end_s + 1.0, 0.25)
+    _same(model, inputs, times)  # the default block basis
+    _same(model, inputs, times, warm_modes=True, modes="full")
 
 
 def test_loop_slack_log_and_slack_error_parked():

@@ -67,20 +67,24 @@ def test_stiff_speed_loop_gets_through_and_agrees_with_midpoint():
     assert worst < 0.02 * scale
 
 
-def test_cost_budget_of_a_trip():
+@pytest.mark.parametrize(
+    ("modes", "max_steps", "max_rejected", "max_forces"), [("block", 950, 70, 9_500), ("full", 1000, 45, 10_500)]
+)
+def test_cost_budget_of_a_trip(modes, max_steps, max_rejected, max_forces):
     """Cost budget (counts, never time) of the speed bench's trip at N = 2 on the compiled kernel:
-    236 m at 4 m/s, thesis sway, nonlinear, vertical masses, 62.2 s. Measured: 906 steps, 22 rejected,
-    9461 force evaluations, one eigen-decomposition per attempted step."""
+    236 m at 4 m/s, thesis sway, nonlinear, vertical masses, 62.2 s. Measured with the block basis
+    (the default): 887 steps, 57 rejected, 8898 force evaluations; with the full basis: 906 steps,
+    22 rejected, 9461. One eigen-decomposition (of every block, or of the whole) per attempted step."""
     from liftsim_ros.bench.speed import _build
 
     model, inputs, t_end = _build(load_lift_case(ROOT / "config" / "highrise.yaml"), 2)
-    st = ModalStepper(model, inputs, kernel="numba")
+    st = ModalStepper(model, inputs, kernel="numba", modes=modes)
     st.advance_to(t_end)
     s = st.stats
-    print(f"trip cost: {s}")
-    assert s.steps <= 1000
-    assert s.rejected <= 45
-    assert s.force_evaluations <= 10_500
+    print(f"trip cost ({modes}): {s}")
+    assert s.steps <= max_steps
+    assert s.rejected <= max_rejected
+    assert s.force_evaluations <= max_forces
     assert s.eigen_full + s.eigen_updates == s.steps + s.rejected  # one decomposition per attempted step
 
 

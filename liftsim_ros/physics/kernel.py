@@ -32,6 +32,7 @@ from numba.core import types
 from numba.experimental import structref
 from numpy.typing import NDArray
 
+from liftsim_ros.physics.mode_blocks import dof_blocks
 from liftsim_ros.physics.model import CSlot, InputFrame, KSlot, MSlot, RopeCarModel
 
 Array = NDArray[np.float64]
@@ -106,6 +107,8 @@ class KernelData(NamedTuple):
     cv_threshold: float
     f1_eps: Array  # the damping's fundamental-ratio table F_N(ε) (physics/damping.py)
     f1_ratio: Array
+    blk_start: IntArray  # the uncoupled DOF blocks (physics/mode_blocks.py): block b is blk_dofs[blk_start[b]:…]
+    blk_dofs: IntArray
 
 
 def kernel_data(model: RopeCarModel) -> KernelData:
@@ -142,6 +145,7 @@ def kernel_data(model: RopeCarModel) -> KernelData:
     i64 = lambda a: np.ascontiguousarray(a, dtype=np.int64)  # noqa: E731
     rigid = p.vertical_rigid_mode
     sd = p.vertical_section_damping
+    blocks = dof_blocks(model)
     return KernelData(
         n=n, ne=ne, n_sec=n_sec, nv=nv, vb=model.vert_base,
         nonlinear=int(p.nonlinear), slack_clip=int(p.slack_clip),
@@ -165,6 +169,7 @@ def kernel_data(model: RopeCarModel) -> KernelData:
         general_vertical=int(model._general_vertical), kv_extra=f64(model._kv_extra), mv_sqrt=f64(model._mv_sqrt),
         zeta_v=float(p.vertical_damping_ratio), cv_threshold=float(CV_REFRESH_REL_LENGTH),
         f1_eps=f64(model._f1_ratio.eps), f1_ratio=f64(model._f1_ratio.ratio),
+        blk_start=i64(blocks[0]), blk_dofs=i64(blocks[1]),
     )  # fmt: skip
 
 
@@ -269,6 +274,8 @@ KERNEL_REF_FIELDS: tuple[tuple[str, types.Type], ...] = (
     ("cv_threshold", _F),
     ("f1_eps", _af(1)),
     ("f1_ratio", _af(1)),
+    ("blk_start", _ai(1)),
+    ("blk_dofs", _ai(1)),
 )
 structref.define_boxing(KernelRefType, _KernelRefProxy)
 KERNEL_REF_TYPE = KernelRefType(list(KERNEL_REF_FIELDS))
@@ -337,6 +344,8 @@ def _new_ref(d: KernelData) -> KernelRef:
     r.cv_threshold = d.cv_threshold
     r.f1_eps = d.f1_eps
     r.f1_ratio = d.f1_ratio
+    r.blk_start = d.blk_start
+    r.blk_dofs = d.blk_dofs
     return r
 
 
@@ -825,11 +834,16 @@ def nonlinear_jacobian(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> Array:
     if d.grouped:
         gd = d.G @ gd
         w = w[d.lead]
-    gw = gd.T.copy()
-    for r in range(n):
-        for g in range(gw.shape[1]):
-            gw[r, g] *= w[g]
-    J = -(gw @ gd)
+    # J = −gdᵀ diag(w) gd (rank n_groups), as loops: an n×n result with an inner dimension of 2–6
+    ng = gd.shape[0]
+    J = np.zeros((n, n))
+    for g in range(ng):
+        wg = w[g]
+        for r in range(n):
+            a = gd[g, r] * wg
+            if a != 0.0:
+                for c in range(n):
+                    J[r, c] -= a * gd[g, c]
     if d.nv:
         vb = d.vb
         kvs = np.zeros((d.nv, d.nv))

@@ -294,6 +294,7 @@ def modal_advance(
     have_modes: bool,
     jac_tol: float,
     jac_sweeps: int,
+    block_modes: bool,
     energy_mode: int,
     energy_rtol_per_s: float,
     energy_atol_j: float,
@@ -352,7 +353,8 @@ def modal_advance(
                     cacc[m] = cars[m, 2]
                 scode, err, q1, v1, a1, iters, lam0, tens, u, how, bal, end = modal_step(
                     d, fbs, xis, cacc, cv, cv_len, cv_state, q, v, a, sub, tol, max_iter, atol, rtol, U,
-                    warm_modes and have_modes, jac_tol, jac_sweeps, energy_mode, energy_rtol_per_s, energy_atol_j,
+                    warm_modes and have_modes, jac_tol, jac_sweeps, block_modes, energy_mode, energy_rtol_per_s,
+                    energy_atol_j,
                     start, have_start,
                 )  # fmt: skip
                 counters[2] += 2 if have_start else 3

@@ -33,6 +33,7 @@ from liftsim_ros.physics.kernel import (
 )
 
 Array = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 #: the three nodes' arrays of a step (start, midpoint, end)
 Nodes = tuple[Array, Array, Array]
 
@@ -134,6 +135,30 @@ def generalized_eigh(
     else:
         phi = np.ascontiguousarray(Li.T) @ u
     return lam, phi, u, how
+
+
+@_jit
+def block_eigh(K: Array, M: Array, starts: IntArray, dofs: IntArray) -> tuple[Array, Array]:
+    """``modal_stepper._block_eigh``: each DOF block's generalised eigenproblem (:func:`generalized_eigh`),
+    the modes in block order."""
+    n = K.shape[0]
+    lam = np.empty(n)
+    phi = np.zeros((n, n))
+    for b in range(starts.size - 1):
+        lo, hi = starts[b], starts[b + 1]
+        m = hi - lo
+        Kb = np.empty((m, m))
+        Mb = np.empty((m, m))
+        for i in range(m):
+            for j in range(m):
+                Kb[i, j] = K[dofs[lo + i], dofs[lo + j]]
+                Mb[i, j] = M[dofs[lo + i], dofs[lo + j]]
+        lb, pb, _, _ = generalized_eigh(Kb, Mb, Kb, False, 0.0, 0)
+        for i in range(m):
+            lam[lo + i] = lb[i]
+            for j in range(m):
+                phi[dofs[lo + i], lo + j] = pb[i, j]
+    return lam, phi
 
 
 @_jit
@@ -268,6 +293,22 @@ def modal_load(phit: Array, phit_m: Array, r: Array, v: Array, q: Array, twod: A
     return g
 
 
+@_jit_sum
+def modal_damping(C: Array, phi: Array) -> Array:
+    """max(φ_kᵀ C φ_k / 2, 0) of every mode k, over C's non-zeros only (C is ~10 % filled)."""
+    n = phi.shape[1]
+    s = np.zeros(n)
+    for r in range(C.shape[0]):
+        for c in range(C.shape[1]):
+            crc = C[r, c]
+            if crc != 0.0:
+                for k in range(n):
+                    s[k] += phi[r, k] * crc * phi[c, k]
+    for k in range(n):
+        s[k] = max(0.5 * s[k], 0.0)
+    return s
+
+
 # ---- the modal step --------------------------------------------------------------------------
 @_jit
 def modal_step(
@@ -290,6 +331,7 @@ def modal_step(
     warm: bool,
     jac_tol: float,
     jac_sweeps: int,
+    block_modes: bool,
     energy_mode: int,
     energy_rtol_per_s: float,
     energy_atol_j: float,
@@ -323,19 +365,18 @@ def modal_step(
     if d.nonlinear:
         Kbar -= nonlinear_jacobian(d, fbs[1], qm, bm)
     Kbar = 0.5 * (Kbar + Kbar.T)
-    lam, phi, u, how = generalized_eigh(Kbar, Mm, U0, warm, jac_tol, jac_sweeps)
+    if block_modes:
+        lam, phi = block_eigh(Kbar, Mm, d.blk_start, d.blk_dofs)
+        u, how = U0, -1
+    else:
+        lam, phi, u, how = generalized_eigh(Kbar, Mm, U0, warm, jac_tol, jac_sweeps)
+    lam_min = np.min(lam)
     empty = np.array([-1.0, 0.0, 0.0, 0.0])
     tens = np.zeros(d.n_sec)
-    if lam[0] <= 0.0:
-        return CODE_NOT_POSITIVE, 0.0, q0, v0, a0, 0, lam[0], tens, u, how, empty, (M1, C1, K1, F1, b1)
+    if lam_min <= 0.0:
+        return CODE_NOT_POSITIVE, 0.0, q0, v0, a0, 0, lam_min, tens, u, how, empty, (M1, C1, K1, F1, b1)
     om2 = lam
-    cphi = Cm @ phi
-    dmp = np.empty(n)
-    for k in range(n):
-        s = 0.0
-        for r in range(n):
-            s += phi[r, k] * cphi[r, k]
-        dmp[k] = max(0.5 * s, 0.0)
+    dmp = modal_damping(Cm, phi)
     phit = np.ascontiguousarray(phi.T)
     # η = Φᵀ M̄ q; M̄ diagonal (the travelling car): Φᵀ M̄ by columns, the product's only non-zero terms
     m_diagonal = True
@@ -371,20 +412,21 @@ def modal_step(
         gm = modal_load(phit, phit_m, rm, vm, qm, twod, om2)
         r1 = residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1) + matvec(dM1, a1)
         g1 = modal_load(phit, phit_m, r1, v1, q1, twod, om2)
-        c1 = (-3.0 * g0 + 4.0 * gm - g1) / h
-        c2 = 4.0 * (g0 - 2.0 * gm + g1) / (h * h)
-        p2 = 0.5 * c2 / om2
-        p1 = (c1 - 4.0 * dmp * p2) / om2
-        p0 = (g0 - twod * p1 - 2.0 * p2) / om2
-        y0, dy0 = eta0 - p0, deta0 - p1
-        for m in range(2):
-            t = tau[m]
-            for k in range(n):
-                y = ec[m, k] * y0[k] + es[m, k] * (dy0[k] + dmp[k] * y0[k])
-                dy = ec[m, k] * dy0[k] - es[m, k] * (om2[k] * y0[k] + dmp[k] * dy0[k])
-                eta[m, k] = y + p0[k] + p1[k] * t + p2[k] * t * t
-                deta[m, k] = dy + p1[k] + 2.0 * p2[k] * t
-                ddeta[m, k] = g0[k] + c1[k] * t + 0.5 * c2[k] * t * t - twod[k] * deta[m, k] - om2[k] * eta[m, k]
+        # g quadratic through (g0, gm, g1): the particular solution p0 + p1 t + p2 t² and the free motion
+        for k in range(n):
+            c1 = (-3.0 * g0[k] + 4.0 * gm[k] - g1[k]) / h
+            c2 = 4.0 * (g0[k] - 2.0 * gm[k] + g1[k]) / (h * h)
+            p2 = 0.5 * c2 / om2[k]
+            p1 = (c1 - 4.0 * dmp[k] * p2) / om2[k]
+            p0 = (g0[k] - twod[k] * p1 - 2.0 * p2) / om2[k]
+            y0, dy0 = eta0[k] - p0, deta0[k] - p1
+            for m in range(2):
+                t = tau[m]
+                y = ec[m, k] * y0 + es[m, k] * (dy0 + dmp[k] * y0)
+                dy = ec[m, k] * dy0 - es[m, k] * (om2[k] * y0 + dmp[k] * dy0)
+                eta[m, k] = y + p0 + p1 * t + p2 * t * t
+                deta[m, k] = dy + p1 + 2.0 * p2 * t
+                ddeta[m, k] = g0[k] + c1 * t + 0.5 * c2 * t * t - twod[k] * deta[m, k] - om2[k] * eta[m, k]
         # back to the DOFs (q = Φ η) at the midpoint and the end (the midpoint acceleration is not needed)
         qm, vm = matvec(phi, eta[0]), matvec(phi, deta[0])
         q1, v1, a1 = matvec(phi, eta[1]), matvec(phi, deta[1]), matvec(phi, ddeta[1])
@@ -396,12 +438,12 @@ def modal_step(
             converged = True
             break
         if it >= 2 and not change < 2.0 * last_change:
-            return CODE_NOT_CONVERGED, 0.0, q0, v0, a0, iters, lam[0], tens, u, how, empty, (M1, C1, K1, F1, b1)
+            return CODE_NOT_CONVERGED, 0.0, q0, v0, a0, iters, lam_min, tens, u, how, empty, (M1, C1, K1, F1, b1)
         last_change = change
     if not converged:
-        return CODE_NOT_CONVERGED, 0.0, q0, v0, a0, iters, lam[0], tens, u, how, empty, (M1, C1, K1, F1, b1)
+        return CODE_NOT_CONVERGED, 0.0, q0, v0, a0, iters, lam_min, tens, u, how, empty, (M1, C1, K1, F1, b1)
     if not (np.all(np.isfinite(q1)) and np.all(np.isfinite(v1))):
-        return CODE_NON_FINITE, 0.0, q0, v0, a0, iters, lam[0], tens, u, how, empty, (M1, C1, K1, F1, b1)
+        return CODE_NON_FINITE, 0.0, q0, v0, a0, iters, lam_min, tens, u, how, empty, (M1, C1, K1, F1, b1)
     # local error estimate: the same step with g linear in time (second order)
     c1l = (g1 - g0) / h
     p1l = c1l / om2
@@ -428,12 +470,12 @@ def modal_step(
                 allowed = energy_rtol_per_s * h * max(en, work, energy_atol_j)
                 err = max(err, abs(res) / allowed)
     if err > 1.0:
-        return CODE_TOO_INACCURATE, err, q0, v0, a0, iters, lam[0], tens, u, how, bal, (M1, C1, K1, F1, b1)
+        return CODE_TOO_INACCURATE, err, q0, v0, a0, iters, lam_min, tens, u, how, bal, (M1, C1, K1, F1, b1)
     r_end = residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1)
     lu, piv = lu_factor(M1)
     a1 = lu_solve(lu, piv, r_end)
     tens = tension_totals(d, fbs[2], q1, b1)
-    return CODE_ACCEPTED, err, q1, v1, a1, iters, lam[0], tens, u, how, bal, (M1, C1, K1, F1, b1)
+    return CODE_ACCEPTED, err, q1, v1, a1, iters, lam_min, tens, u, how, bal, (M1, C1, K1, F1, b1)
 
 
 @_jit

@@ -26,6 +26,21 @@ car's motion), not by the stiffest mode; steps of 0.1 s keep the error at
 the 1e-3 level where an explicit method needs ~1 ms steps for stability at N = 8.
 Modes with ω² ≤ 0 (a tangent stiffness gone negative: a slack or buckling
 rope) are not integrated: the step is refused with a typed error.
+
+The basis (``modes``)
+---------------------
+Nothing above needs Φ to be K̄'s exact eigenvectors: for any M̄-orthonormal Φ
+with Ω² = diag(Φᵀ K̄ Φ), η̈ = Φᵀ R holds and g carries whatever the frozen
+operator leaves out, so the method and its error estimate are unchanged. The
+default, ``modes='block'``, decomposes each block of DOFs the linear model never
+couples (one rope section in one plane, and the vertical DOFs:
+:mod:`.mode_blocks`), each block's part of K̄ with its own share of the stretching
+Jacobian; the blocks' coupling through the stretching stays in g. Eight or nine
+N-sized eigenproblems instead of one of size n: the decomposition was 40 % of a
+step. ``modes='full'`` decomposes the whole K̄ (the stepper before; the warm
+Jacobi start applies to it). Against a 12.5 ms full-basis reference on the speed
+trip (N = 4) the block basis's error is 9.3e-5 of max |V − ξ| at 885 steps, the
+full basis's 8.4e-4 at 916.
 """
 
 from __future__ import annotations
@@ -37,12 +52,17 @@ import numpy as np
 
 from liftsim_ros.errors import NonFiniteStateError, SimulationError, SolverFailedError
 from liftsim_ros.physics.energy_balance import BalanceMonitor, StepBalance
+from liftsim_ros.physics.mode_blocks import IntArray, dof_blocks
 from liftsim_ros.physics.model import Array, InputFrame, Inputs, Matrices, RopeCarModel
 from liftsim_ros.physics.stepper import NOT_CONVERGED, StepOutcome, StepperBase, StepStatus, check_tension
 
 if TYPE_CHECKING:
     from liftsim_ros.physics.kernel_frames import FrameData
     from liftsim_ros.physics.kernel_loop import DriveData, SwayData
+
+
+#: the modal bases: each uncoupled DOF block's modes, or the whole operator's
+MODE_BASES = ("block", "full")
 
 
 def _generalized_eigh(K: Array, M: Array) -> tuple[Array, Array]:
@@ -60,6 +80,19 @@ def _generalized_eigh(K: Array, M: Array) -> tuple[Array, Array]:
     Li = np.linalg.inv(L)
     lam, u = np.linalg.eigh(Li @ K @ Li.T)
     return lam, Li.T @ u
+
+
+def _block_eigh(K: Array, M: Array, starts: IntArray, dofs: IntArray) -> tuple[Array, Array]:
+    """:func:`_generalized_eigh` of each DOF block's part of (K, M) (:func:`~.mode_blocks.dof_blocks`): Φ is
+    M-orthonormal if M has no entry between blocks; the blocks' modes in block order (not sorted)."""
+    n = K.shape[0]
+    lam = np.empty(n)
+    phi = np.zeros((n, n))
+    for b in range(starts.size - 1):
+        lo, hi = int(starts[b]), int(starts[b + 1])
+        idx = dofs[lo:hi]
+        lam[lo:hi], phi[idx, lo:hi] = _generalized_eigh(K[np.ix_(idx, idx)], M[np.ix_(idx, idx)])
+    return lam, phi
 
 
 def _propagators(om2: Array, d: Array, tau: Array) -> tuple[Array, Array]:
@@ -131,8 +164,16 @@ class ModalStepper(StepperBase):
         energy_check: str = "reject",
         energy_rtol_per_s: float = 1e-3,
         energy_atol_j: float = 1e-6,
+        modes: str = "block",
     ):
         super().__init__(model, inputs, t0_s, q0, v0, dt_s, tol, max_iter, min_dt_s, kernel)
+        if modes not in MODE_BASES:
+            raise ValueError(f"modes = {modes!r}: must be one of {', '.join(map(repr, MODE_BASES))}")
+        if warm_modes and modes != "full":
+            raise ValueError(f"warm_modes = True with modes = {modes!r}: the Jacobi warm start updates the full basis "
+                             "(modes = 'full')")  # fmt: skip
+        self.modes = modes
+        self._blocks: tuple[IntArray, IntArray] | None = dof_blocks(model) if modes == "block" else None
         self.atol_m = atol_m
         self.rtol = rtol
         self.warm_modes = warm_modes
@@ -260,7 +301,7 @@ class ModalStepper(StepperBase):
         code, err, q1, v1, a1, iters, lam0, totals, u, how, bal, end = ks.modal_step(
             cm.data, fbs, xis, cars, cm.cv, cm.cv_len, cm.cv_state, self._q, self._v, self._a, h, self.tol,
             self.max_iter, self.atol_m, self.rtol, u0, warm, self.jacobi_tol, self.jacobi_sweeps,
-            ENERGY_MODE_CODES[bm.mode], bm.rtol_per_s, bm.atol_j, start, have_start,
+            self._blocks is not None, ENERGY_MODE_CODES[bm.mode], bm.rtol_per_s, bm.atol_j, start, have_start,
         )  # fmt: skip
         self.stats.kernel_s += time.perf_counter() - w
         self.stats.assemblies += 2 if have_start else 3
@@ -311,13 +352,16 @@ class ModalStepper(StepperBase):
             Kbar -= model.nonlinear_jacobian(frm, np.concatenate([qm, bm]))
         Kbar = 0.5 * (Kbar + Kbar.T)
         try:
-            lam, phi = _generalized_eigh(Kbar, Mbar)
+            if self._blocks is not None:
+                lam, phi = _block_eigh(Kbar, Mbar, *self._blocks)
+            else:
+                lam, phi = _generalized_eigh(Kbar, Mbar)
         except np.linalg.LinAlgError as exc:
             raise SolverFailedError(f"modal decomposition failed at t = {tm:.6f} s: {exc}") from None
         self.stats.eigen_full += 1
-        if lam[0] <= 0.0:
+        if np.min(lam) <= 0.0:
             raise SolverFailedError(
-                f"tangent stiffness not positive at t = {tm:.6f} s (lowest ω² = {lam[0]:.3g} 1/s²): "
+                f"tangent stiffness not positive at t = {tm:.6f} s (lowest ω² = {np.min(lam):.3g} 1/s²): "
                 "a rope went slack or the step is too large"
             )
         om2 = lam
@@ -527,7 +571,7 @@ class ModalStepper(StepperBase):
             self._h, times, self._prev is not None, prev_in, p_t0, p_h, self.dt_s, self.min_dt_s, self.time_eps_s,
             self.tol, self.max_iter, self.atol_m,
             self.rtol, modes, self.warm_modes, self._modes is not None, self.jacobi_tol, self.jacobi_sweeps,
-            ENERGY_MODE_CODES[bm.mode], bm.rtol_per_s, bm.atol_j, start, have_start,
+            self._blocks is not None, ENERGY_MODE_CODES[bm.mode], bm.rtol_per_s, bm.atol_j, start, have_start,
         )  # fmt: skip
         self.stats.kernel_s += time.perf_counter() - w
         st = self.stats
