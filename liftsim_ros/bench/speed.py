@@ -49,7 +49,7 @@ from liftsim_ros.physics.builders import LiftInputs, build_lift
 from liftsim_ros.physics.config import LiftCase, load_lift_case
 from liftsim_ros.physics.galerkin import shape_matrix
 from liftsim_ros.physics.kernel import IntArray, KernelRef, assemble
-from liftsim_ros.physics.kernel_steps import generalized_eigh
+from liftsim_ros.physics.kernel_steps import block_eigh, generalized_eigh
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
 from liftsim_ros.physics.modal_stepper import ModalStepper
 from liftsim_ros.physics.model import Array, RopeCarModel
@@ -104,6 +104,7 @@ class SpeedResult:
     rtf_cpu: float = 0.0  # ours per CPU second of this process
     baseline_rtf_cpu: float = 0.0
     speedup_cpu: float = 0.0
+    basis: str = "block"  # the modal stepper's basis (ModalStepper.modes)
 
     def as_dict(self) -> dict[str, object]:
         out: dict[str, object] = {}
@@ -184,17 +185,20 @@ def _replay_assembly(d: KernelRef, fbs: Array, xis: Array, cars: Array, cv: Arra
 
 
 @_jit
-def _replay_eigen(Ks: Array, Ms: Array) -> float:
+def _replay_eigen(Ks: Array, Ms: Array, block: bool, starts: IntArray, dofs: IntArray) -> float:
     s = 0.0
     n = Ks.shape[1]
     for k in range(Ks.shape[0]):
-        lam, _, _, _ = generalized_eigh(Ks[k], Ms[k], np.eye(n), False, 1e-14, 3)
+        if block:
+            lam, _ = block_eigh(Ks[k], Ms[k], starts, dofs)
+        else:
+            lam, _, _, _ = generalized_eigh(Ks[k], Ms[k], np.eye(n), False, 1e-14, 3)
         s += lam[0]
     return s
 
 
 def _phase_split(
-    model: RopeCarModel, inputs: LiftInputs, t_end: float, stats: StepperStats, wall_s: float
+    model: RopeCarModel, inputs: LiftInputs, t_end: float, stats: StepperStats, wall_s: float, modes: str = "block"
 ) -> dict[str, float]:
     """Our run's wall time by phase (see the module docstring): replays of the compiled frames, assembly
     and decomposition along the trip, many per call, times the run's counts."""
@@ -219,9 +223,11 @@ def _phase_split(
     mats = [assemble(cm.data, fbs[k], xis[k], acc[k], cm.cv, cm.cv_len, cm.cv_state) for k in range(reps)]
     Ks = np.ascontiguousarray(np.stack([0.5 * (m[2] + m[2].T) for m in mats]))
     Ms = np.ascontiguousarray(np.stack([m[0] for m in mats]))
-    _replay_eigen(Ks[:2], Ms[:2])
+    # the decomposition the run made: each DOF block's (the default basis) or the whole operator's
+    blk = (modes == "block", cm.constants.blk_start, cm.constants.blk_dofs)
+    _replay_eigen(Ks[:2], Ms[:2], *blk)
     w = time.perf_counter()
-    _replay_eigen(Ks, Ms)
+    _replay_eigen(Ks, Ms, *blk)
     t_eig = (time.perf_counter() - w) / reps
     frames = t_frame * 3 * (stats.steps + stats.rejected)
     assembly = t_asm * stats.assemblies
@@ -306,6 +312,9 @@ def run_speed_case(
         lambda m, r: _ivp(numpy_rhs, n, t_end, t_eval, m, r, r * 1e-3), err, ours_err, "RK45", "numpy", t_end, log
     )
     cm = CompiledModel(model)
+    w = time.perf_counter()
+    cm.rhs(0.0, np.zeros(2 * n), inputs)  # compiled (or loaded from the cache) before any timing
+    log(f"N={n_modes}: compiled right-hand side ready in {time.perf_counter() - w:.2f} s")
 
     def compiled_rhs(t: float, x: Array) -> Array:
         return cm.rhs(t, x, inputs)
@@ -322,7 +331,7 @@ def run_speed_case(
     return SpeedResult(
         n_modes, t_end, rtf, t_end / wall_np, base.rtf, rtf / base.rtf, ours_err, base.rel_error, base.rtol,
         stats.steps, stats.rejected, stats.force_evaluations, stats.eigen_updates, stats.eigen_full, base.nfev, chk,
-        phases, scipy_rows, rtf_cpu, base.rtf_cpu, rtf_cpu / base.rtf_cpu,
+        phases, scipy_rows, rtf_cpu, base.rtf_cpu, rtf_cpu / base.rtf_cpu, "block",
     )  # fmt: skip
 
 

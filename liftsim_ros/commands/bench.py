@@ -144,7 +144,8 @@ def _print_speed(results: list[Any]) -> None:
         ph = r.phases_s
         total = sum(ph.values()) or 1.0
         split = ", ".join(f"{k} {v:.3f} s ({100 * v / total:.0f} %)" for k, v in ph.items())
-        print(f"N={r.n_modes} phases: {split}; modes: {r.eigen_updates} Jacobi updates, {r.eigen_full} full")
+        print(f"N={r.n_modes} phases: {split}; modes ({r.basis} basis): {r.eigen_full} decompositions, "
+              f"{r.eigen_updates} Jacobi updates")
         for s in r.scipy_compiled:
             note = "" if s.equal_error else " (never reached our error)"
             print(f"N={r.n_modes} solve_ivp({s.method}) on the compiled rhs: RTF {s.rtf:.1f} at rtol {s.rtol:.0e}, "

@@ -459,6 +459,26 @@ def lu_solve(lu: Array, piv: IntArray, b: Array) -> Array:
 
 
 @_jit
+def table_interp(x: float, xp: Array, fp: Array) -> float:
+    """np.interp(x, xp, fp) for a scalar x and ascending xp, by bisection (numba's np.interp costs ~6 s
+    of compilation for this one table lookup)."""
+    last = xp.size - 1
+    if x <= xp[0]:
+        return float(fp[0])
+    if x >= xp[last]:
+        return float(fp[last])
+    lo, hi = 0, last
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xp[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    slope = (fp[hi] - fp[lo]) / (xp[hi] - xp[lo])
+    return float(slope * (x - xp[lo]) + fp[lo])
+
+
+@_jit
 def coefficients(d: KernelRef, fb: Array) -> Array:
     """[cm, cc, ck] flat, as :meth:`RopeCarModel.coefficients`."""
     n_sec = d.n_sec
@@ -481,7 +501,7 @@ def coefficients(d: KernelRef, fb: Array) -> Array:
         t_mean = max(0.5 * (tt + tb), 0.0)
         total = tt + tb
         eps = min(abs(tt - tb) / (total if total > 0.0 else 1.0), 1.0)
-        f1 = np.interp(eps, d.f1_eps, d.f1_ratio)
+        f1 = table_interp(eps, d.f1_eps, d.f1_ratio)
         base = np.pi * np.sqrt(t_mean * d.mpl[i]) * d.n_ropes[i] * f1
         out[i] = mL
         out[oc + 4 * i + 0] = 2 * mL * c0

@@ -89,8 +89,22 @@ def jacobi_update(A: Array, U0: Array, tol: float, max_sweeps: int) -> tuple[Arr
     lam = np.empty(n)
     for i in range(n):
         lam[i] = B[i, i]
-    order = np.argsort(lam)
-    return lam[order], np.ascontiguousarray(V[:, order]), sweeps
+    # ascending order by insertion (n is small; numba's argsort costs seconds of compilation)
+    order = np.arange(n)
+    for i in range(1, n):
+        k = order[i]
+        j = i - 1
+        while j >= 0 and lam[order[j]] > lam[k]:
+            order[j + 1] = order[j]
+            j -= 1
+        order[j + 1] = k
+    lam_sorted = np.empty(n)
+    V_sorted = np.empty((n, n))
+    for c in range(n):
+        lam_sorted[c] = lam[order[c]]
+        for r in range(n):
+            V_sorted[r, c] = V[r, order[c]]
+    return lam_sorted, V_sorted, sweeps
 
 
 @_jit
@@ -548,9 +562,10 @@ def midpoint_step(
 def warm_up() -> float:
     """Compile (or load from numba's on-disk cache) every compiled function; the seconds it took.
 
-    Runs both steppers and the right-hand side on a small lift model (nonlinear, thesis vertical
-    masses). Every model gives the compiled functions the same argument types, so this one compilation
-    serves them all; call it before a real-time loop starts so no step pays for compilation.
+    Runs both steppers on a small lift model (nonlinear, thesis vertical masses); the compiled
+    right-hand side, which only the speed bench's scipy integrators use, compiles on its first call.
+    Every model gives the compiled functions the same argument types, so this one compilation serves
+    them all; call it before a real-time loop starts so no step pays for compilation.
     """
     import time
 
@@ -568,5 +583,5 @@ def warm_up() -> float:
     model, inputs = build_lift(case, trip, HarmonicSway(0.1, 0.3, 0.0, 0.25), CubicModeShape(), moving=True)
     ModalStepper(model, inputs, kernel="numba").advance_to(0.3)
     MidpointStepper(model, inputs, kernel="numba").advance_to(0.06)
-    CompiledModel(model).rhs(0.0, np.zeros(2 * model.n_dof), inputs)
+    CompiledModel(model)  # (its right-hand side, for scipy's integrators in the speed bench, compiles on first use)
     return time.perf_counter() - w
