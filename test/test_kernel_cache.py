@@ -43,3 +43,16 @@ def test_the_kernel_stamps_its_cache() -> None:
     stamp = path / kernel_cache.STAMP_NAME
     if os.access(path, os.W_OK):  # unwritable cache directories are left alone
         assert stamp.read_text().strip() == kernel_cache.sources_digest(Path(kernel.__file__).parent)
+
+
+def test_the_digest_follows_the_optimisation_level(tmp_path: Path, monkeypatch: object) -> None:
+    """Code cached at another LLVM optimisation level is not kept (the kernel compiles at level 1 unless
+    NUMBA_OPT says otherwise)."""
+    import numba
+    from numba.core.config import _OptLevel
+
+    (tmp_path / "kernel.py").write_text("a = 1\n")
+    here = kernel_cache.sources_digest(tmp_path)
+    assert int(numba.config.OPT) == (int(os.environ["NUMBA_OPT"]) if "NUMBA_OPT" in os.environ else 1)
+    monkeypatch.setattr(numba.config, "OPT", _OptLevel(3))  # type: ignore[attr-defined]
+    assert kernel_cache.sources_digest(tmp_path) != here

@@ -32,11 +32,14 @@ from numba.core import types
 from numba.experimental import structref
 from numpy.typing import NDArray
 
+from liftsim_ros.physics.kernel_cache import set_opt_level
 from liftsim_ros.physics.mode_blocks import dof_blocks
 from liftsim_ros.physics.model import CSlot, InputFrame, KSlot, MSlot, RopeCarModel
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+
+set_opt_level()  # before anything compiles (physics/kernel_cache.py)
 
 ROW_L, ROW_LD, ROW_LDD, ROW_ZT, ROW_ZTD, ROW_ZTDD, ROW_W, ROW_WD, ROW_TT, ROW_TB = range(10)
 N_FRAME_ROWS = 10

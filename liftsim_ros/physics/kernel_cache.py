@@ -12,15 +12,38 @@ new hash. A fresh clone has no cache, so it only writes the stamp.
 from __future__ import annotations
 
 import hashlib
+import os
 from pathlib import Path
 
 STAMP_NAME = "liftsim_kernel_sources.sha256"
 _done: set[str] = set()
 
 
+#: LLVM optimisation level the kernel compiles at (numba's ``NUMBA_OPT``, whose default is 3). Level 1
+#: compiled the kernel in 55 s against 90-105 s at level 3, and the speed trip ran as fast (627x against
+#: 632x real time at N = 4, 264x against 270x at N = 8, 08:32 UTC); an explicit ``NUMBA_OPT`` is kept.
+KERNEL_OPT_LEVEL = 1
+
+
+def set_opt_level() -> int:
+    """Compile at :data:`KERNEL_OPT_LEVEL` unless ``NUMBA_OPT`` is set; the level in force. Called when the
+    kernel is imported, before anything compiles (numba reads the level for each compilation)."""
+    import numba
+    from numba.core.config import _OptLevel
+
+    config = numba.config  # (its settings are set at run time: the type checker sees none)
+    if "NUMBA_OPT" not in os.environ:
+        config.OPT = _OptLevel(KERNEL_OPT_LEVEL)  # type: ignore[attr-defined]
+    return int(config.OPT)  # type: ignore[attr-defined]
+
+
 def sources_digest(package_dir: Path) -> str:
-    """SHA-256 over the names and bytes of the package's ``kernel*.py`` files, in name order."""
+    """SHA-256 over the names and bytes of the package's ``kernel*.py`` files, in name order, and the
+    optimisation level (code cached at another level is recompiled too)."""
+    import numba
+
     h = hashlib.sha256()
+    h.update(f"opt={int(numba.config.OPT)};".encode())  # type: ignore[attr-defined]
     for path in sorted(package_dir.glob("kernel*.py")):
         h.update(path.name.encode())
         h.update(path.read_bytes())
