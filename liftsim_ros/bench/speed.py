@@ -21,7 +21,8 @@ each mode count N:
 Error: the largest difference of the rope displacement relative to the
 walls, V − ξ, at s = 1/4, 1/2, 3/4 of every section and both planes, sampled
 every 0.1 s, divided by the largest |V − ξ| of the reference.
-The real-time factor is simulated seconds per wall second on one core; ``*_cpu`` the same per second of
+The real-time factor is simulated seconds per wall second on one core (ours: the median of
+:data:`OUR_RUNS` runs of the trip); ``*_cpu`` the same per second of
 this process's CPU time (what a busy shared machine distorts least: the wall figures then include the
 waits for a core).
 
@@ -173,6 +174,8 @@ def _run_stepper_stats(
 
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+#: runs of our stepper per case; the bench reports their median
+OUR_RUNS = 5
 
 
 @_jit
@@ -300,8 +303,15 @@ def run_speed_case(
     q_chk, _, _ = _ivp(numpy_rhs, n, float(t_eval[n_chk - 1]) + 1e-9, t_eval[:n_chk], "DOP853", 1e-10, 1e-12)
     chk = err(np.vstack([q_chk, q_ref[n_chk:]]), n_chk)
     log(f"N={n_modes}: ours (modal stepper, h = 0.1 s, compiled) ...")
-    q_ours, wall, stats = _run_stepper_stats(model, inputs, t_eval, t_end, 0.1, "numba")
-    cpu_ours = _CPU[0]
+    # ours takes ~0.1-0.2 s a trip, short enough for a shared machine's slow spells to halve one run's
+    # figure: the median of OUR_RUNS runs (every run takes the same steps; the baseline's runs take seconds)
+    walls, cpus = [], []
+    for _ in range(OUR_RUNS):
+        q_ours, wall_k, stats = _run_stepper_stats(model, inputs, t_eval, t_end, 0.1, "numba")
+        walls.append(wall_k)
+        cpus.append(_CPU[0])
+    wall, cpu_ours = float(np.median(walls)), float(np.median(cpus))
+    log(f"N={n_modes}: ours {', '.join(f'{t_end / w:.0f}x' for w in walls)} real time (median {t_end / wall:.0f}x)")
     ours_err = err(q_ours)
     phases = _phase_split(model, inputs, t_end, stats, wall)
     log(f"N={n_modes}: ours on the numpy reference kernel (Python frames) ...")
