@@ -52,7 +52,7 @@ from liftsim_ros.physics.galerkin import shape_matrix
 from liftsim_ros.physics.kernel import IntArray, KernelRef, assemble
 from liftsim_ros.physics.kernel_steps import block_eigh, generalized_eigh
 from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
-from liftsim_ros.physics.modal_stepper import ModalStepper
+from liftsim_ros.physics.modal_stepper import DEFAULT_MODES, ModalStepper
 from liftsim_ros.physics.model import Array, RopeCarModel
 from liftsim_ros.physics.stepper import StepperStats
 from liftsim_ros.physics.sway import CubicModeShape, HarmonicSway
@@ -105,7 +105,7 @@ class SpeedResult:
     rtf_cpu: float = 0.0  # ours per CPU second of this process
     baseline_rtf_cpu: float = 0.0
     speedup_cpu: float = 0.0
-    basis: str = "block"  # the modal stepper's basis (ModalStepper.modes)
+    basis: str = DEFAULT_MODES  # the modal stepper's basis (ModalStepper.modes; the bench runs the default)
 
     def as_dict(self) -> dict[str, object]:
         out: dict[str, object] = {}
@@ -201,7 +201,7 @@ def _replay_eigen(Ks: Array, Ms: Array, block: bool, starts: IntArray, dofs: Int
 
 
 def _phase_split(
-    model: RopeCarModel, inputs: LiftInputs, t_end: float, stats: StepperStats, wall_s: float, modes: str = "block"
+    model: RopeCarModel, inputs: LiftInputs, t_end: float, stats: StepperStats, wall_s: float
 ) -> dict[str, float]:
     """Our run's wall time by phase (see the module docstring): replays of the compiled frames, assembly
     and decomposition along the trip, many per call, times the run's counts."""
@@ -227,7 +227,7 @@ def _phase_split(
     Ks = np.ascontiguousarray(np.stack([0.5 * (m[2] + m[2].T) for m in mats]))
     Ms = np.ascontiguousarray(np.stack([m[0] for m in mats]))
     # the decomposition the run made: each DOF block's (the default basis) or the whole operator's
-    blk = (modes == "block", cm.constants.blk_start, cm.constants.blk_dofs)
+    blk = (DEFAULT_MODES == "block", cm.constants.blk_start, cm.constants.blk_dofs)
     _replay_eigen(Ks[:2], Ms[:2], *blk)
     w = time.perf_counter()
     _replay_eigen(Ks, Ms, *blk)
@@ -341,7 +341,7 @@ def run_speed_case(
     return SpeedResult(
         n_modes, t_end, rtf, t_end / wall_np, base.rtf, rtf / base.rtf, ours_err, base.rel_error, base.rtol,
         stats.steps, stats.rejected, stats.force_evaluations, stats.eigen_updates, stats.eigen_full, base.nfev, chk,
-        phases, scipy_rows, rtf_cpu, base.rtf_cpu, rtf_cpu / base.rtf_cpu, "block",
+        phases, scipy_rows, rtf_cpu, base.rtf_cpu, rtf_cpu / base.rtf_cpu,
     )  # fmt: skip
 
 

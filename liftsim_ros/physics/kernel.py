@@ -385,20 +385,14 @@ _jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"re
 
 
 @_jit_sum
-def matvec_into(A: Array, x: Array, out: Array) -> None:
-    """out ← A x (A C-contiguous)."""
+def matvec(A: Array, x: Array) -> Array:
+    """A x (A C-contiguous), a new array."""
+    out = np.empty(A.shape[0])
     for i in range(A.shape[0]):
         s = 0.0
         for j in range(A.shape[1]):
             s += A[i, j] * x[j]
         out[i] = s
-
-
-@_jit_sum
-def matvec(A: Array, x: Array) -> Array:
-    """A x (A C-contiguous), a new array."""
-    out = np.empty(A.shape[0])
-    matvec_into(A, x, out)
     return out
 
 

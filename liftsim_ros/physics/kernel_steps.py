@@ -572,7 +572,6 @@ def warm_up() -> float:
     w = time.perf_counter()
     from liftsim_ros.physics.builders import build_lift
     from liftsim_ros.physics.config import default_case_path, load_lift_case
-    from liftsim_ros.physics.kernel import CompiledModel
     from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
     from liftsim_ros.physics.modal_stepper import ModalStepper
     from liftsim_ros.physics.stepper import MidpointStepper
@@ -583,5 +582,4 @@ def warm_up() -> float:
     model, inputs = build_lift(case, trip, HarmonicSway(0.1, 0.3, 0.0, 0.25), CubicModeShape(), moving=True)
     ModalStepper(model, inputs, kernel="numba").advance_to(0.3)
     MidpointStepper(model, inputs, kernel="numba").advance_to(0.06)
-    CompiledModel(model)  # (its right-hand side, for scipy's integrators in the speed bench, compiles on first use)
     return time.perf_counter() - w

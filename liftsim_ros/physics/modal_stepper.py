@@ -61,8 +61,9 @@ if TYPE_CHECKING:
     from liftsim_ros.physics.kernel_loop import DriveData, SwayData
 
 
-#: the modal bases: each uncoupled DOF block's modes, or the whole operator's
+#: the modal bases: each uncoupled DOF block's modes, or the whole operator's; the first is the default
 MODE_BASES = ("block", "full")
+DEFAULT_MODES = MODE_BASES[0]
 
 
 def _generalized_eigh(K: Array, M: Array) -> tuple[Array, Array]:
@@ -164,7 +165,7 @@ class ModalStepper(StepperBase):
         energy_check: str = "reject",
         energy_rtol_per_s: float = 1e-3,
         energy_atol_j: float = 1e-6,
-        modes: str = "block",
+        modes: str = DEFAULT_MODES,
     ):
         super().__init__(model, inputs, t0_s, q0, v0, dt_s, tol, max_iter, min_dt_s, kernel)
         if modes not in MODE_BASES:
@@ -173,7 +174,10 @@ class ModalStepper(StepperBase):
             raise ValueError(f"warm_modes = True with modes = {modes!r}: the Jacobi warm start updates the full basis "
                              "(modes = 'full')")  # fmt: skip
         self.modes = modes
-        self._blocks: tuple[IntArray, IntArray] | None = dof_blocks(model) if modes == "block" else None
+        self._blocks: tuple[IntArray, IntArray] | None = None
+        if modes == "block":  # the compiled model's data already holds them
+            c = self._compiled
+            self._blocks = (c.constants.blk_start, c.constants.blk_dofs) if c is not None else dof_blocks(model)
         self.atol_m = atol_m
         self.rtol = rtol
         self.warm_modes = warm_modes
