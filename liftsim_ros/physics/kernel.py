@@ -33,6 +33,15 @@ from numba.experimental import structref
 from numpy.typing import NDArray
 
 from liftsim_ros.physics.kernel_cache import set_opt_level
+from liftsim_ros.physics.kernel_linalg import (
+    add_block,
+    add_into,
+    add_scaled,
+    matmul,
+    matmul_nt,
+    matmul_tn,
+    matvec_t,
+)
 from liftsim_ros.physics.mode_blocks import dof_blocks
 from liftsim_ros.physics.model import CSlot, InputFrame, KSlot, MSlot, RopeCarModel
 
@@ -620,14 +629,14 @@ def _vertical_damping(d: KernelRef, kv: Array, mv: Array) -> Array:
     if d.general_vertical:
         # eigh(kv, mv) reduced by the Cholesky factor of mv; C = (mv Φ) diag(2 ζ ω) (mv Φ)ᵀ
         Li = _cholesky_inverse(mv)
-        lam, u = _sym_eig(Li @ kv @ np.ascontiguousarray(Li.T))
-        mp = mv @ (np.ascontiguousarray(Li.T) @ u)
+        lam, u = _sym_eig(matmul_nt(matmul(Li, kv), Li))
+        mp = matmul(mv, matmul_tn(Li, u))
         pw = np.empty((nv, nv))
         for k in range(nv):
             w = 2.0 * d.zeta_v * np.sqrt(max(lam[k], 0.0))
             for r in range(nv):
                 pw[r, k] = mp[r, k] * w
-        return pw @ np.ascontiguousarray(mp.T)
+        return matmul_nt(pw, mp)
     s = d.mv_sqrt
     kt = np.empty((nv, nv))
     for r in range(nv):
@@ -639,7 +648,7 @@ def _vertical_damping(d: KernelRef, kv: Array, mv: Array) -> Array:
         w = 2.0 * d.zeta_v * np.sqrt(max(lam[k], 0.0))
         for r in range(nv):
             pw[r, k] = phi[r, k] * w
-    ct = pw @ np.ascontiguousarray(phi.T)
+    ct = matmul_nt(pw, phi)
     for r in range(nv):
         for c in range(nv):
             ct[r, c] *= s[r] * s[c]
@@ -679,17 +688,13 @@ def assemble(
         k_ax = axial_stiffness(d, fb)
         kv = np.zeros((nv, nv))
         for i in range(d.n_sec):
-            kv += k_ax[i] * d.KV[i]
-        for r in range(nv):
-            for c in range(nv):
-                K[vb + r, vb + c] += kv[r, c]
+            add_scaled(kv, k_ax[i], d.KV[i])
+        add_block(K, vb, vb, kv)
         if d.lump:
             lm = np.zeros((nv, nv))
             for i in range(d.n_sec):
-                lm += (d.nm_total[i] * d.ratio[i] * fb[ROW_L, i]) * d.MV[i]
-            for r in range(nv):
-                for c in range(nv):
-                    M[vb + r, vb + c] += lm[r, c]
+                add_scaled(lm, d.nm_total[i] * d.ratio[i] * fb[ROW_L, i], d.MV[i])
+            add_block(M, vb, vb, lm)
         if d.has_rigid:
             rr = d.rigid
             mr = np.zeros(nv)
@@ -700,14 +705,15 @@ def assemble(
                 F[vb + r] -= mr[r] * car_acc
             dd = d.ff_dof
             if dd >= 0:
-                F[vb + dd] += (rr @ mr) / rr[dd] * car_acc
+                rm = 0.0
+                for r in range(nv):
+                    rm += rr[r] * mr[r]
+                F[vb + dd] += rm / rr[dd] * car_acc
         if d.has_sd:
             cs = np.zeros((nv, nv))
             for i in range(d.n_sec):
-                cs += (2.0 * d.sd[0, i] * np.sqrt(k_ax[i] * d.sd[1, i])) * d.KV[i]
-            for r in range(nv):
-                for c in range(nv):
-                    C[vb + r, vb + c] += cs[r, c]
+                add_scaled(cs, 2.0 * d.sd[0, i] * np.sqrt(k_ax[i] * d.sd[1, i]), d.KV[i])
+            add_block(C, vb, vb, cs)
         else:
             refresh = cv_state[0] == 0
             if not refresh:
@@ -716,18 +722,25 @@ def assemble(
                         refresh = True
                         break
             if refresh:
+                mv = np.empty((nv, nv))
+                for r in range(nv):
+                    for c in range(nv):
+                        mv[r, c] = M[vb + r, vb + c]
                 if d.general_vertical:
-                    cvn = _vertical_damping(d, kv + d.kv_extra, M[vb:, vb:].copy())
-                else:
-                    cvn = _vertical_damping(d, kv, M[vb:, vb:].copy())
-                cv[:, :] = cvn
-                cv_len[:] = fb[ROW_L]
+                    add_scaled(kv, 1.0, d.kv_extra)
+                cvn = _vertical_damping(d, kv, mv)
+                for r in range(nv):
+                    for c in range(nv):
+                        cv[r, c] = cvn[r, c]
+                for i in range(d.n_sec):
+                    cv_len[i] = fb[ROW_L, i]
                 cv_state[0] = 1
                 cv_state[1] += 1
-            for r in range(nv):
-                for c in range(nv):
-                    C[vb + r, vb + c] += cv[r, c]
-    return M, C, K, F, bnd[:, 0].copy()
+            add_block(C, vb, vb, cv)
+    b0 = np.empty(bnd.shape[0])
+    for s in range(bnd.shape[0]):
+        b0[s] = bnd[s, 0]
+    return M, C, K, F, b0
 
 
 @_jit
@@ -746,7 +759,7 @@ def _clipped(d: KernelRef, fb: Array, e: Array) -> tuple[Array, NDArray[np.bool_
             for i in range(n_sec):
                 if d.G[g, i] > 0.0 and floor[i] > gmax[g]:
                     gmax[g] = floor[i]
-        floor = d.G.T @ gmax
+        floor = matvec_t(d.G, gmax)
     ec = e.copy()
     for i in range(n_sec):
         if e[i] < floor[i]:
@@ -790,14 +803,21 @@ def strain_parts(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> tuple[Array,
                 s += q[d.vb + v] * d.inc[v, i]
             elong[i] = -s
     if d.grouped:
-        f_lead = flex[d.lead]
-        s_g = d.G @ stretch
-        u_g = d.G @ elong
-        slope = d.G.T @ (f_lead * s_g)
-        e = d.G.T @ (f_lead * (s_g + u_g))
-        return e, slope, a0a
-    slope = stretch * flex
-    e = slope + elong * flex
+        ng = d.lead.size
+        s_g = matvec(d.G, stretch)
+        u_g = matvec(d.G, elong)
+        fs = np.empty(ng)
+        fe = np.empty(ng)
+        for g in range(ng):
+            f_lead = flex[d.lead[g]]
+            fs[g] = f_lead * s_g[g]
+            fe[g] = f_lead * (s_g[g] + u_g[g])
+        return matvec_t(d.G, fe), matvec_t(d.G, fs), a0a
+    slope = np.empty(n_sec)
+    e = np.empty(n_sec)
+    for i in range(n_sec):
+        slope[i] = stretch[i] * flex[i]
+        e[i] = slope[i] + elong[i] * flex[i]
     return e, slope, a0a
 
 
@@ -844,13 +864,19 @@ def nonlinear_jacobian(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> Array:
     for v in range(d.nv):
         for i in range(n_sec):
             grad[i, d.vb + v] = -d.inc[v, i]
-    gd = grad[:, :n].copy()
+    gd = np.empty((n_sec, n))
+    for i in range(n_sec):
+        for c in range(n):
+            gd[i, c] = grad[i, c]
     w = np.empty(n_sec)
     for i in range(n_sec):
         w[i] = 0.0 if slack[i] else k_ax[i]
     if d.grouped:
-        gd = d.G @ gd
-        w = w[d.lead]
+        gd = matmul(d.G, gd)
+        wg = np.empty(d.lead.size)
+        for g in range(d.lead.size):
+            wg[g] = w[d.lead[g]]
+        w = wg
     # J = −gdᵀ diag(w) gd (rank n_groups), as loops: an n×n result with an inner dimension of 2–6
     ng = gd.shape[0]
     J = np.zeros((n, n))
@@ -866,7 +892,7 @@ def nonlinear_jacobian(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> Array:
         kvs = np.zeros((d.nv, d.nv))
         for i in range(n_sec):
             if slack[i]:
-                kvs += k_ax[i] * d.KV[i]
+                add_scaled(kvs, k_ax[i], d.KV[i])
         for r in range(d.nv):
             for c in range(d.nv):
                 J[vb + r, vb + c] = kvs[r, c]
@@ -885,7 +911,7 @@ def residual_force(
     """R(t, q, v) = F − C v − K q + f_nl(q)."""
     r = affine_force(F, C, K, q, v)
     if d.nonlinear:
-        r += nonlinear_force(d, fb, q, bnd0)
+        add_into(r, nonlinear_force(d, fb, q, bnd0))
     return r
 
 
@@ -896,13 +922,16 @@ def rhs(
     """ẋ = f(t, x) for x = [q, q̇], as :meth:`RopeCarModel.rhs`."""
     n = d.n
     M, C, K, F, bnd0 = assemble(d, fb, xi, car_acc, cv, cv_len, cv_state)
-    q, v = x[:n].copy(), x[n:].copy()
+    q, v = np.empty(n), np.empty(n)
+    for i in range(n):
+        q[i], v[i] = x[i], x[n + i]
     f = affine_force(F, C, K, q, v)
-    f += nonlinear_force(d, fb, q, bnd0)
-    out = np.empty(2 * n)
-    out[:n] = v
+    add_into(f, nonlinear_force(d, fb, q, bnd0))
     lu, piv = lu_factor(M)
-    out[n:] = lu_solve(lu, piv, f)
+    acc = lu_solve(lu, piv, f)
+    out = np.empty(2 * n)
+    for i in range(n):
+        out[i], out[n + i] = v[i], acc[i]
     return out
 
 

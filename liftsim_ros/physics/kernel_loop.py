@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from liftsim_ros.physics.kernel import ROW_TB, ROW_TT, KernelRef
 from liftsim_ros.physics.kernel_frames import FrameData, frame_into
+from liftsim_ros.physics.kernel_linalg import copy_into
 from liftsim_ros.physics.kernel_steps import (
     CODE_ACCEPTED,
     CODE_NON_FINITE,
@@ -202,11 +203,13 @@ def sway_sample(sw: SwayData, t_s: float, res: Array) -> None:
 
 
 @_jit
-def _grow(log: Array, n: int) -> Array:
+def _grow(log: Array, n: int | np.int64) -> Array:
     if n < log.shape[0]:
         return log
     bigger = np.empty((2 * log.shape[0], log.shape[1]))
-    bigger[:n] = log[:n]
+    for r in range(n):
+        for c in range(log.shape[1]):
+            bigger[r, c] = log[r, c]
     return bigger
 
 
@@ -247,14 +250,16 @@ def interpolate(
 
 @_jit
 def _emit(
-    out_t: Array, k: int, t: float, have_prev: bool, prev_t0: float, prev_h: float, prev: Array, q: Array,
+    out_t: Array, k: int | np.int64, t: float, have_prev: bool, prev_t0: float, prev_h: float, prev: Array, q: Array,
     v: Array, a: Array, out: Array, out_time: Array,
-) -> int:  # fmt: skip
+) -> int | np.int64:  # fmt: skip
     """Outputs k.. that the state at t has reached (advance_to's loop would not step for them)."""
     while k < out_t.size and not (t < out_t[k] - 1e-12):
         tk = out_t[k]
         if not have_prev or tk >= t:
-            out[k, 0], out[k, 1], out[k, 2] = q, v, a
+            copy_into(out[k, 0], q)
+            copy_into(out[k, 1], v)
+            copy_into(out[k, 2], a)
             out_time[k] = t
         else:
             interpolate(tk, prev_t0, prev_h, prev[0], prev[1], prev[2], q, v, a, out[k])
@@ -319,7 +324,7 @@ def modal_advance(
     counters = np.zeros(len(COUNTERS), dtype=np.int64)
     att = np.empty((64, ATT_COLS))
     acc = np.empty((64, 2))
-    n_att, n_acc = 0, 0
+    n_att, n_acc = np.int64(0), np.int64(0)
     prev = prev_in.copy()
     out = np.empty((out_t.size, 3, n))
     out_time = np.empty(out_t.size)
@@ -335,7 +340,9 @@ def modal_advance(
     err = 0.0
     sub = 0.0
     code = END_REACHED
-    k_out = _emit(out_t, 0, t, have_prev, prev_t0, prev_h, prev, q, v, a, out, out_time)
+    # np.int64(0), not 0: numba types a literal argument as its own type (Literal[int](0)) and would compile
+    # _emit and _grow a second time for it
+    k_out = _emit(out_t, np.int64(0), t, have_prev, prev_t0, prev_h, prev, q, v, a, out, out_time)
     while k_out < out_t.size and code == END_REACHED:
         target = t + dt_s
         while t < target - time_eps_s:
@@ -359,7 +366,8 @@ def modal_advance(
                 )  # fmt: skip
                 counters[2] += 2 if have_start else 3
                 att = _grow(att, n_att)
-                att[n_att, 0:4] = bal
+                for c in range(4):
+                    att[n_att, c] = bal[c]
                 att[n_att, 4] = sub
                 att[n_att, 5] = 0.0
                 n_att += 1
@@ -407,7 +415,9 @@ def modal_advance(
                     n_acc += 1
                     # _accept
                     prev_t0, prev_h = t, sub
-                    prev[0], prev[1], prev[2] = q, v, a
+                    copy_into(prev[0], q)
+                    copy_into(prev[1], v)
+                    copy_into(prev[2], a)
                     have_prev = True
                     t, q, v, a = t + sub, q1, v1, a1
                     start = end

@@ -31,6 +31,21 @@ from liftsim_ros.physics.kernel import (
     strain_parts,
     tension_totals,
 )
+from liftsim_ros.physics.kernel_linalg import (
+    add_into,
+    all_finite,
+    lin2,
+    matmul,
+    matmul_nt,
+    matmul_tn,
+    max_abs,
+    max_abs_diff,
+    symmetric_part,
+    transpose,
+    vlin2,
+    vlin3,
+    vmin,
+)
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -45,7 +60,7 @@ _jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"re
 
 # ---- eigen-decomposition, warm-started -----------------------------------------------------
 @_jit
-def jacobi_update(A: Array, U0: Array, tol: float, max_sweeps: int) -> tuple[Array, Array, int]:
+def jacobi_update(A: Array, U0: Array, tol: float, max_sweeps: int | np.int64) -> tuple[Array, Array, int]:
     """Eigen-decomposition of symmetric A warm-started from an orthonormal U0 of a nearby matrix.
 
     B = U0ᵀ A U0 is nearly diagonal; cyclic Jacobi rotations diagonalise it
@@ -54,7 +69,7 @@ def jacobi_update(A: Array, U0: Array, tol: float, max_sweeps: int) -> tuple[Arr
     ``max_sweeps`` were not enough for off(B) ≤ tol · ‖B‖ (caller falls back).
     """
     n = A.shape[0]
-    B = U0.T @ (A @ U0)
+    B = matmul_tn(U0, matmul(A, U0))
     V = U0.copy()
     scale = 0.0
     for i in range(n):
@@ -109,7 +124,7 @@ def jacobi_update(A: Array, U0: Array, tol: float, max_sweeps: int) -> tuple[Arr
 
 @_jit
 def generalized_eigh(
-    K: Array, M: Array, U0: Array, warm: bool, jac_tol: float, jac_sweeps: int
+    K: Array, M: Array, U0: Array, warm: bool | np.bool_, jac_tol: float, jac_sweeps: int | np.int64
 ) -> tuple[Array, Array, Array, int]:
     """K Φ = M Φ Λ, Φᵀ M Φ = I; also the orthonormal vectors of the reduced problem (next warm start) and
     how it was solved (sweeps ≥ 0: Jacobi update, −1: full decomposition)."""
@@ -133,8 +148,8 @@ def generalized_eigh(
                 A[i, j] = K[i, j] * s[i] * s[j]
     else:
         Li = _cholesky_inverse(M)
-        A = Li @ K @ np.ascontiguousarray(Li.T)
-    A = 0.5 * (A + A.T)
+        A = matmul_nt(matmul(Li, K), Li)
+    A = symmetric_part(A)
     how = -1
     if warm:
         lam, u, how = jacobi_update(A, U0, jac_tol, jac_sweeps)
@@ -147,7 +162,7 @@ def generalized_eigh(
             for j in range(n):
                 phi[i, j] = u[i, j] * s[i]
     else:
-        phi = np.ascontiguousarray(Li.T) @ u
+        phi = matmul_tn(Li, u)
     return lam, phi, u, how
 
 
@@ -167,7 +182,9 @@ def block_eigh(K: Array, M: Array, starts: IntArray, dofs: IntArray) -> tuple[Ar
             for j in range(m):
                 Kb[i, j] = K[dofs[lo + i], dofs[lo + j]]
                 Mb[i, j] = M[dofs[lo + i], dofs[lo + j]]
-        lb, pb, _, _ = generalized_eigh(Kb, Mb, Kb, False, 0.0, 0)
+        # np.bool_ and np.int64, not the literals False and 0: numba would compile generalized_eigh a
+        # second time for literal arguments (~5 s of a cold compile)
+        lb, pb, _, _ = generalized_eigh(Kb, Mb, Kb, np.bool_(False), 0.0, np.int64(0))
         for i in range(m):
             lam[lo + i] = lb[i]
             for j in range(m):
@@ -371,27 +388,27 @@ def modal_step(
         M0, C0, K0, F0, b0 = assemble(d, fbs[0], xis[0], cars[0], cv, cv_len, cv_state)
     Mm, Cm, Km, Fm, bm = assemble(d, fbs[1], xis[1], cars[1], cv, cv_len, cv_state)
     M1, C1, K1, F1, b1 = assemble(d, fbs[2], xis[2], cars[2], cv, cv_len, cv_state)
-    qm = q0 + 0.5 * h * v0 + 0.125 * h * h * a0
-    q1 = q0 + h * v0 + 0.5 * h * h * a0
-    vm, v1 = v0 + 0.5 * h * a0, v0 + h * a0
+    qm = vlin3(1.0, q0, 0.5 * h, v0, 0.125 * h * h, a0)
+    q1 = vlin3(1.0, q0, h, v0, 0.5 * h * h, a0)
+    vm, v1 = vlin2(1.0, v0, 0.5 * h, a0), vlin2(1.0, v0, h, a0)
     a1 = a0.copy()
-    Kbar = Km.copy()
     if d.nonlinear:
-        Kbar -= nonlinear_jacobian(d, fbs[1], qm, bm)
-    Kbar = 0.5 * (Kbar + Kbar.T)
+        Kbar = symmetric_part(lin2(1.0, Km, -1.0, nonlinear_jacobian(d, fbs[1], qm, bm)))
+    else:
+        Kbar = symmetric_part(Km)
     if block_modes:
         lam, phi = block_eigh(Kbar, Mm, d.blk_start, d.blk_dofs)
         u, how = U0, -1
     else:
         lam, phi, u, how = generalized_eigh(Kbar, Mm, U0, warm, jac_tol, jac_sweeps)
-    lam_min = np.min(lam)
+    lam_min = vmin(lam)
     empty = np.array([-1.0, 0.0, 0.0, 0.0])
     tens = np.zeros(d.n_sec)
     if lam_min <= 0.0:
         return CODE_NOT_POSITIVE, 0.0, q0, v0, a0, 0, lam_min, tens, u, how, empty, (M1, C1, K1, F1, b1)
     om2 = lam
     dmp = modal_damping(Cm, phi)
-    phit = np.ascontiguousarray(phi.T)
+    phit = transpose(phi)
     # η = Φᵀ M̄ q; M̄ diagonal (the travelling car): Φᵀ M̄ by columns, the product's only non-zero terms
     m_diagonal = True
     for i in range(n):
@@ -404,14 +421,17 @@ def modal_step(
             for c in range(n):
                 phit_m[k, c] = phit[k, c] * Mm[c, c]
     else:
-        phit_m = phi.T @ Mm
+        phit_m = matmul_tn(phi, Mm)
     tau = np.array([0.5 * h, h])
     ec, es = propagators(om2, dmp, tau)
     eta0, deta0 = matvec(phit_m, q0), matvec(phit_m, v0)
-    twod = 2.0 * dmp
-    dM0, dM1 = Mm - M0, Mm - M1  # (and M̄ − M(tm) = 0)
+    twod = np.empty(n)
+    for k in range(n):
+        twod[k] = 2.0 * dmp[k]
+    dM0, dM1 = lin2(1.0, Mm, -1.0, M0), lin2(1.0, Mm, -1.0, M1)  # (and M̄ − M(tm) = 0)
 
-    r0 = residual_force(d, fbs[0], M0, C0, K0, F0, b0, q0, v0) + matvec(dM0, a0)
+    r0 = residual_force(d, fbs[0], M0, C0, K0, F0, b0, q0, v0)
+    add_into(r0, matvec(dM0, a0))
     g0 = modal_load(phit, phit_m, r0, v0, q0, twod, om2)
     eta1 = eta0.copy()
     last_change = np.inf
@@ -424,7 +444,8 @@ def modal_step(
         iters += 1
         rm = residual_force(d, fbs[1], Mm, Cm, Km, Fm, bm, qm, vm)
         gm = modal_load(phit, phit_m, rm, vm, qm, twod, om2)
-        r1 = residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1) + matvec(dM1, a1)
+        r1 = residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1)
+        add_into(r1, matvec(dM1, a1))
         g1 = modal_load(phit, phit_m, r1, v1, q1, twod, om2)
         # g quadratic through (g0, gm, g1): the particular solution p0 + p1 t + p2 t² and the free motion
         for k in range(n):
@@ -446,9 +467,9 @@ def modal_step(
         q1, v1, a1 = matvec(phi, eta[1]), matvec(phi, deta[1]), matvec(phi, ddeta[1])
         change = np.inf
         if it:
-            change = np.max(np.abs(eta[1] - eta1))
+            change = max_abs_diff(eta[1], eta1)
         eta1 = eta[1].copy()
-        if change <= tol * (1.0 + np.max(np.abs(eta1))):
+        if change <= tol * (1.0 + max_abs(eta1)):
             converged = True
             break
         if it >= 2 and not change < 2.0 * last_change:
@@ -456,15 +477,16 @@ def modal_step(
         last_change = change
     if not converged:
         return CODE_NOT_CONVERGED, 0.0, q0, v0, a0, iters, lam_min, tens, u, how, empty, (M1, C1, K1, F1, b1)
-    if not (np.all(np.isfinite(q1)) and np.all(np.isfinite(v1))):
+    if not (all_finite(q1) and all_finite(v1)):
         return CODE_NON_FINITE, 0.0, q0, v0, a0, iters, lam_min, tens, u, how, empty, (M1, C1, K1, F1, b1)
     # local error estimate: the same step with g linear in time (second order)
-    c1l = (g1 - g0) / h
-    p1l = c1l / om2
-    p0l = (g0 - twod * p1l) / om2
-    y0l, dy0l = eta0 - p0l, deta0 - p1l
-    eta1l = ec[1] * y0l + es[1] * (dy0l + dmp * y0l) + p0l + p1l * h
-    err_q = matvec(phi, eta1 - eta1l)
+    d_eta = np.empty(n)
+    for k in range(n):
+        p1l = (g1[k] - g0[k]) / h / om2[k]
+        p0l = (g0[k] - twod[k] * p1l) / om2[k]
+        y0l, dy0l = eta0[k] - p0l, deta0[k] - p1l
+        d_eta[k] = eta1[k] - (ec[1, k] * y0l + es[1, k] * (dy0l + dmp[k] * y0l) + p0l + p1l * h)
+    err_q = matvec(phi, d_eta)
     err = 0.0
     for k in range(n):
         e = abs(err_q[k]) / (atol + rtol * abs(q1[k]))
@@ -494,8 +516,15 @@ def modal_step(
 
 @_jit
 def acceleration(
-    d: KernelRef, fb: Array, xi: Array, car: float, cv: Array, cv_len: Array, cv_state: NDArray[np.int64],
-    q: Array, v: Array,
+    d: KernelRef,
+    fb: Array,
+    xi: Array,
+    car: float,
+    cv: Array,
+    cv_len: Array,
+    cv_state: NDArray[np.int64],
+    q: Array,
+    v: Array,
 ) -> Array:
     """M⁻¹ R(t, q, v) at one frame."""
     M, C, K, F, b = assemble(d, fb, xi, car, cv, cv_len, cv_state)
@@ -526,8 +555,12 @@ def midpoint_step(
     Returns (code, q_new, v_new, iterations, tension totals at the midpoint frame).
     """
     M, C, K, F, b = assemble(d, fb, xi, car, cv, cv_len, cv_state)
-    A = (2.0 / h) * M + C + (0.5 * h) * K
-    base = (2.0 / h) * (M @ v) + F - K @ q
+    n = d.n
+    A = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = (2.0 / h) * M[i, j] + C[i, j] + (0.5 * h) * K[i, j]
+    base = vlin3(2.0 / h, matvec(M, v), 1.0, F, -1.0, matvec(K, q))
     iters = 0
     tens = np.zeros(d.n_sec)
     if not d.nonlinear:
@@ -535,51 +568,33 @@ def midpoint_step(
         vm = lu_solve(lu, piv, base)
         iters = 1
     else:
-        vm = v + 0.5 * h * last_acc
-        qm = q + (0.5 * h) * vm
+        vm = vlin2(1.0, v, 0.5 * h, last_acc)
+        qm = vlin2(1.0, q, 0.5 * h, vm)
         J = nonlinear_jacobian(d, fb, qm, b)
-        lu, piv = lu_factor(A - (0.5 * h) * J)
+        lu, piv = lu_factor(lin2(1.0, A, -0.5 * h, J))
         ok = False
         for _ in range(max_iter):
             iters += 1
-            qm = q + (0.5 * h) * vm
-            resid = A @ vm - base - nonlinear_force(d, fb, qm, b)
+            qm = vlin2(1.0, q, 0.5 * h, vm)
+            resid = vlin3(1.0, matvec(A, vm), -1.0, base, -1.0, nonlinear_force(d, fb, qm, b))
             dv = lu_solve(lu, piv, resid)
-            vm = vm - dv
-            if np.max(np.abs(dv)) <= tol * (1.0 + np.max(np.abs(vm))):
+            vm = vlin2(1.0, vm, -1.0, dv)
+            if max_abs(dv) <= tol * (1.0 + max_abs(vm)):
                 ok = True
                 break
         if not ok:
             return CODE_NOT_CONVERGED, q, v, iters, tens
-    q_new = q + h * vm
-    v_new = 2.0 * vm - v
-    if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new))):
+    q_new = vlin2(1.0, q, h, vm)
+    v_new = vlin2(2.0, vm, -1.0, v)
+    if not (all_finite(q_new) and all_finite(v_new)):
         return CODE_NON_FINITE, q, v, iters, tens
     tens = tension_totals(d, fb, q_new, b)
     return CODE_ACCEPTED, q_new, v_new, iters, tens
 
 
-def warm_up() -> float:
-    """Compile (or load from numba's on-disk cache) every compiled function; the seconds it took.
+def warm_up(parallel: bool | None = None) -> float:
+    """Compile (or load from numba's on-disk cache) every compiled function; the seconds it took
+    (:func:`liftsim_ros.physics.warm_up.warm_up`, on two processes when the cache is cold)."""
+    from liftsim_ros.physics.warm_up import warm_up as _warm_up
 
-    Runs both steppers on a small lift model (nonlinear, thesis vertical masses); the compiled
-    right-hand side, which only the speed bench's scipy integrators use, compiles on its first call.
-    Every model gives the compiled functions the same argument types, so this one compilation serves
-    them all; call it before a real-time loop starts so no step pays for compilation.
-    """
-    import time
-
-    w = time.perf_counter()
-    from liftsim_ros.physics.builders import build_lift
-    from liftsim_ros.physics.config import default_case_path, load_lift_case
-    from liftsim_ros.physics.kinematics import DriveLimits, SCurveTrip
-    from liftsim_ros.physics.modal_stepper import ModalStepper
-    from liftsim_ros.physics.stepper import MidpointStepper
-    from liftsim_ros.physics.sway import CubicModeShape, HarmonicSway
-
-    case = load_lift_case(default_case_path()).with_options(n_modes=1)
-    trip = SCurveTrip.plan(0.0, 10.0, DriveLimits(1.0, 1.0, 1.0))
-    model, inputs = build_lift(case, trip, HarmonicSway(0.1, 0.3, 0.0, 0.25), CubicModeShape(), moving=True)
-    ModalStepper(model, inputs, kernel="numba").advance_to(0.3)
-    MidpointStepper(model, inputs, kernel="numba").advance_to(0.06)
-    return time.perf_counter() - w
+    return _warm_up(parallel)
