@@ -15,7 +15,9 @@ Benchmarks:
   RSS growth, missed deadlines, output rate, caught exceptions, watchdog problems;
 - ``ensemble``: random sway scenarios of the speed trip through one library call
   (:func:`liftsim_ros.physics.ensemble.run_ensemble`) on worker processes (default 64 on 2):
-  scenario-seconds per wall-second and each scenario's agreement with its single run.
+  scenario-seconds per wall-second and each scenario's agreement with its single run;
+- ``compile``: the kernel's cold compile into an empty numba cache, in a new process as a fresh install
+  pays it, on one and on two processes (``--jobs``), and the warm load after it.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from typing import Any
 
 from liftsim_ros.commands.argtypes import bounded_float, bounded_int, existing_path, int_list
 
-BENCHES = ("speed", "recorder", "realtime", "bridge", "vertical", "soak", "ensemble")
+BENCHES = ("speed", "recorder", "realtime", "bridge", "vertical", "soak", "ensemble", "compile")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -51,6 +53,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenarios", type=bounded_int(1, 4096), default=64,
                    help="ensemble: number of random sway scenarios (64)")
     p.add_argument("--workers", type=bounded_int(1, 64), default=2, help="ensemble: worker processes (2)")
+    p.add_argument("--jobs", type=int_list(1, 2), default=None,
+                   help="compile: process counts to compile with, each 1 or 2 (default 1,2)")
     p.add_argument("--json", action="store_true", help="one JSON object per case on stdout")
 
 
@@ -119,6 +123,11 @@ def run(args: argparse.Namespace) -> int:
         n_ens_modes = args.modes[0] if args.modes else 4
         res = run_ensemble_bench(config, args.scenarios, args.workers, n_ens_modes, log=log)
         _print_dict("ensemble", res, args.json)
+    if "compile" in args.what:
+        from liftsim_ros.bench.compile import run_compile_bench
+
+        for row in run_compile_bench(tuple(args.jobs or (1, 2)), log=log):
+            _print_dict(f"compile/{row['processes']}", row, args.json)
     if "soak" in args.what:
         from liftsim_ros.bench.soak import run_soak_bench
 

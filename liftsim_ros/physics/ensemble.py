@@ -121,7 +121,7 @@ def _worker_init() -> None:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from liftsim_ros.physics.kernel_steps import warm_up
 
-    warm_up()
+    warm_up(parallel=False)  # (the workers are the parallelism)
 
 
 def _run_chunk(args: tuple[EnsembleSpec, list[SwayScenario]]) -> list[ScenarioRun]:
