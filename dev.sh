@@ -21,12 +21,30 @@ want="$(cat requirements.txt setup.py constraints.txt | cksum)"
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "dev.sh: installing dependencies (first run takes a few minutes)" >&2
   "$venv/bin/python" -m pip install -q --upgrade pip >/dev/null
-  # constraints.txt pins every package (and every dependency) to the versions the tests ran with
-  "$venv/bin/python" -m pip install -q -c constraints.txt -r requirements.txt
+  # constraints.txt pins every package (and every dependency) to the versions the tests ran with.
+  # First what the physics kernel needs, so it can compile (numba, cached on disk, so no run pays for
+  # it) while the rest installs; the rest cannot change these (same pins)
+  "$venv/bin/python" -m pip install -q -c constraints.txt numpy scipy pyyaml numba
   "$venv/bin/python" -m pip install -q -c constraints.txt --no-deps -e .
-  # compile the physics kernel now (numba, cached on disk) so no run pays for it
-  echo "dev.sh: compiling the physics kernel (numba; once, then cached)" >&2
-  OPENBLAS_NUM_THREADS=1 "$venv/bin/python" -c "from liftsim_ros.physics.kernel_steps import warm_up; warm_up()"
+  echo "dev.sh: compiling the physics kernel (numba; once, then cached) while the rest installs" >&2
+  compile_log="$(mktemp "${TMPDIR:-/tmp}/liftsim-compile.XXXXXX")"
+  OPENBLAS_NUM_THREADS=1 "$venv/bin/python" -c \
+    "from liftsim_ros.physics.warm_up import warm_up; print(f'{warm_up():.1f}')" >"$compile_log" 2>&1 &
+  compile_pid=$!
+  install_rc=0
+  "$venv/bin/python" -m pip install -q -c constraints.txt -r requirements.txt || install_rc=$?
+  waited_from=$SECONDS
+  compile_rc=0
+  wait "$compile_pid" || compile_rc=$?
+  if [ "$compile_rc" -ne 0 ]; then
+    echo "dev.sh: compiling the physics kernel failed (exit $compile_rc):" >&2
+    cat "$compile_log" >&2
+    rm -f "$compile_log"
+    exit "$compile_rc"
+  fi
+  echo "dev.sh: physics kernel compiled in $(tail -n 1 "$compile_log") s, $((SECONDS - waited_from)) s of it after the install" >&2
+  rm -f "$compile_log"
+  [ "$install_rc" -eq 0 ] || exit "$install_rc"
   echo "$want" > "$stamp"
 fi
 export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:-$venv}"
