@@ -48,7 +48,7 @@ def test_the_ready_line_releases_the_caller_and_a_clean_exit_is_quiet(caplog: py
     code = f"print('compiling ...'); print({wu.SHARED_READY!r}, flush=True); import sys; sys.stdin.read()"
     helper = wu._Helper.start([sys.executable, "-c", code])
     assert helper is not None
-    helper.wait_shared()  # returns on the line, while the helper is still running (reading its empty stdin)
+    helper.wait_for(wu.SHARED_READY)  # returns on the line, while the helper is still running (reading its empty stdin)
     with caplog.at_level(logging.WARNING, logger=wu.__name__):
         helper.finish()
     assert helper.proc.returncode == 0
@@ -60,7 +60,7 @@ def test_a_helper_that_fails_is_reported_with_its_error(caplog: pytest.LogCaptur
     code = "import sys; sys.stderr.write('numba exploded\\n'); sys.exit(3)"
     helper = wu._Helper.start([sys.executable, "-c", code])
     assert helper is not None
-    helper.wait_shared()  # returns at the end of its output: the caller then compiles what is missing
+    helper.wait_for(wu.SHARED_READY)  # returns at the end of its output: the caller then compiles what is missing
     with caplog.at_level(logging.WARNING, logger=wu.__name__):
         helper.finish()
     assert "kernel compile helper failed (exit 3)" in caplog.text
@@ -91,6 +91,9 @@ with event.install_recorder("numba:compile") as rec:
     trip = SCurveTrip.plan(1.0, 60.0, DriveLimits(4.0, 1.0, 1.5))
     model, inputs = build_lift(case, trip, HarmonicSway(0.2, 0.25, 0.05, 0.3), CubicModeShape(), moving=True)
     ModalStepper(model, inputs, kernel="numba").advance_to(3.0)
+    per_step = ModalStepper(model, inputs, kernel="numba")
+    per_step.use_compiled_loop = False  # the path of the inputs the loop does not cover
+    per_step.advance_to(1.0)
     MidpointStepper(model, inputs, kernel="numba").advance_to(0.5)
 names = sorted({e.data["dispatcher"].py_func.__qualname__ for _, e in rec.buffer
                 if e.is_start and e.data["dispatcher"].py_func.__module__.startswith("liftsim_ros")})

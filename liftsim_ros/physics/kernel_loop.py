@@ -12,14 +12,21 @@ same loop runs inside compiled code: the drive profile (:class:`~.kinematics.SCu
 (the energy-balance monitor, the slack log, the smallest tension) comes back as logs that the
 stepper replays in order, so counters, health figures and trajectories are the per-step path's
 (``test/test_kernel_loop.py``: bit-identical). Inputs it does not cover keep the per-step path.
+
+The loop calls the step through a function pointer (numba's first-class function type,
+:func:`step_type`), not as a linked callee: numba would otherwise link the whole step, with all it
+calls, into the loop and optimise and generate its machine code a second time (~10 s of a cold
+compile), and could not compile the loop before the step. :func:`advance` compiles the loop for
+its arguments' types and calls it with :func:`~liftsim_ros.physics.kernel_steps.modal_step`.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
+from numba.core import types
 from numpy.typing import NDArray
 
 from liftsim_ros.physics.kernel import ROW_TB, ROW_TT, KernelRef
@@ -268,8 +275,52 @@ def _emit(
     return k
 
 
+def step_type(d_type: types.Type) -> types.FunctionType:
+    """The numba type of :func:`~liftsim_ros.physics.kernel_steps.modal_step` as the loop calls it, for the
+    model data's type ``d_type`` (``test/test_kernel_loop.py`` holds it equal to the compiled step's)."""
+    f, i, b = types.float64, types.int64, types.boolean
+    a1, a2 = types.Array(f, 1, "C"), types.Array(f, 2, "C")
+    mats = types.Tuple((a2, a2, a2, a1, a1))
+    args = (
+        d_type, types.Array(f, 3, "C"), types.Array(f, 5, "C"), a1, a2, a1, types.Array(i, 1, "C"), a1, a1, a1,
+        f, f, i, f, f, a2, b, f, i, b, i, f, f, mats, b,
+    )  # fmt: skip
+    ret = types.Tuple((i, f, a1, a1, a1, i, f, a1, a2, i, a1, mats))
+    return types.FunctionType(ret(*args))
+
+
+def compile_step(d: object) -> None:
+    """Compile (or load from numba's cache) the modal step for model data ``d`` with the full signature the
+    loop declares (:func:`step_type`), if this process has not yet. numba keys a cached function by its
+    signature, the return type included when one is declared, so the loop's compilation and a plain call's
+    (no return type) would be two; the per-step path calls this first and shares the loop's."""
+    sig = step_type(numba.typeof(d)).signature
+    if tuple(sig.args) not in modal_step.overloads:
+        modal_step.compile(sig)
+
+
+def compile_advance(*args: Any) -> Any:
+    """:func:`modal_advance` compiled (or loaded from numba's cache) for these arguments' types (its arguments
+    after ``step``): its compiled entry point. Needs no compiled modal step."""
+    argtypes = tuple(numba.typeof(a) for a in args)
+    key = (step_type(argtypes[0]), *argtypes)
+    cres: Any = modal_advance.overloads.get(key)
+    if cres is None:
+        modal_advance.compile(key)
+        cres = modal_advance.overloads[key]
+    return cres.entry_point
+
+
+def advance(*args: Any) -> tuple[Any, ...]:
+    """:func:`modal_advance` (its arguments after ``step``) with the compiled modal step (both compiled or
+    loaded from numba's cache on the first call)."""
+    out: tuple[Any, ...] = compile_advance(*args)(modal_step, *args)
+    return out
+
+
 @_jit
 def modal_advance(
+    step: Any,
     d: KernelRef,
     fd: FrameData,
     dd: DriveData,
@@ -309,7 +360,8 @@ def modal_advance(
     int, Array, Array, Array, Array, Array, IntArray, Array, Array, Array, Array, Array,
     tuple[Array, Array, Array, Array, Array], bool, Array, Array,
 ]:  # fmt: skip
-    """``ModalStepper.advance_to`` for each output time of ``out_t`` (ascending) in turn, from the internal
+    """``ModalStepper.advance_to`` for each output time of ``out_t`` (ascending) in turn, with ``step`` the modal
+    step (:func:`step_type`; :func:`advance` passes it), from the internal
     state and the last step (``have_prev``: ``prev_in`` its (q0, v0, a0) stacked, ``prev_t0``, ``prev_h``).
 
     Returns (end code ``END_*``, floats [t, h_next, prev t0, prev h, smallest tension, info 1, info 2,
@@ -358,7 +410,7 @@ def modal_advance(
                     sway_sample(sw, tk, sways[m])
                     frame_into(fd, cars[m], sways[m], fbs[m], xis[m])
                     cacc[m] = cars[m, 2]
-                scode, err, q1, v1, a1, iters, lam0, tens, u, how, bal, end = modal_step(
+                scode, err, q1, v1, a1, iters, lam0, tens, u, how, bal, end = step(
                     d, fbs, xis, cacc, cv, cv_len, cv_state, q, v, a, sub, tol, max_iter, atol, rtol, U,
                     warm_modes and have_modes, jac_tol, jac_sweeps, block_modes, energy_mode, energy_rtol_per_s,
                     energy_atol_j,

@@ -197,6 +197,7 @@ class ModalStepper(StepperBase):
         self._eye = np.eye(n)
         self._no_prev = np.zeros((3, n))
         self._loop_key: tuple[int, int] | None = None
+        self._step_compiled = False
         self._loop_cache: tuple[DriveData, SwayData] | None = None
         self._loop_refs: tuple[object, object] | None = None
         # the compiled frames' constants (physics/kernel_frames.py) when the inputs allow them
@@ -279,6 +280,11 @@ class ModalStepper(StepperBase):
 
         cm = self._compiled
         assert cm is not None
+        if not self._step_compiled:  # the step loop's compilation of the step, not a second one
+            from liftsim_ros.physics.kernel_loop import compile_step
+
+            compile_step(cm.data)
+            self._step_compiled = True
         t0, tm, t1 = self._t, self._t + 0.5 * h, self._t + h
         fd = self._frame_data
         if fd is not None:  # compiled frames (kernel_frames): the three instants in one call
@@ -551,11 +557,9 @@ class ModalStepper(StepperBase):
             self._loop_refs = (motion, sway)  # keep them alive so their ids stay theirs
         return self._loop_cache
 
-    def _advance_compiled(self, times: Array) -> tuple[Array, Array]:
-        """Step to (past) each of ``times`` in one compiled call; book what the per-step path books, in its
-        order. Returns the outputs (k, 3, n) and their times (k,); an error raises as on the per-step path."""
-        from liftsim_ros.physics import kernel_loop as kl
-
+    def loop_args(self, times: Array) -> tuple[object, ...]:
+        """The compiled step loop's arguments (``kernel_loop.modal_advance`` after ``step``) from the current
+        state to ``times``; the loop must cover the inputs (:meth:`_loop_data`)."""
         cm = self._compiled
         loop = self._loop_data()
         assert cm is not None and loop is not None and self._frame_data is not None
@@ -569,14 +573,23 @@ class ModalStepper(StepperBase):
             prev_in = np.stack([p_q, p_v, p_a])
         else:
             p_t0, p_h, prev_in = 0.0, 0.0, self._no_prev
-        w = time.perf_counter()
-        code, fl, q, v, a, prev, counters, att, acc, u, quasi, totals, end, have_end, out, out_t = kl.modal_advance(
+        return (
             cm.data, self._frame_data, dd, sw, cm.cv, cm.cv_len, cm.cv_state, self._t, self._q, self._v, self._a,
             self._h, times, self._prev is not None, prev_in, p_t0, p_h, self.dt_s, self.min_dt_s, self.time_eps_s,
             self.tol, self.max_iter, self.atol_m,
             self.rtol, modes, self.warm_modes, self._modes is not None, self.jacobi_tol, self.jacobi_sweeps,
             self._blocks is not None, ENERGY_MODE_CODES[bm.mode], bm.rtol_per_s, bm.atol_j, start, have_start,
         )  # fmt: skip
+
+    def _advance_compiled(self, times: Array) -> tuple[Array, Array]:
+        """Step to (past) each of ``times`` in one compiled call; book what the per-step path books, in its
+        order. Returns the outputs (k, 3, n) and their times (k,); an error raises as on the per-step path."""
+        from liftsim_ros.physics import kernel_loop as kl
+
+        bm = self.balance
+        args = self.loop_args(times)
+        w = time.perf_counter()
+        code, fl, q, v, a, prev, counters, att, acc, u, quasi, totals, end, have_end, out, out_t = kl.advance(*args)
         self.stats.kernel_s += time.perf_counter() - w
         st = self.stats
         for name, k in zip(kl.COUNTERS, counters, strict=True):

@@ -1,13 +1,19 @@
 """Compiling the kernel before it is needed: numba, cached on disk, on two processes when the cache is cold.
 
 numba compiles a function only after every function it calls, one at a time, in one process. The
-kernel's call graph has two halves that do not need each other: the rope physics both steppers share
-(assembly, forces, Jacobian, tensions: :mod:`.kernel`, compiled here by a helper process that then
-compiles the midpoint step) and the modal stepper's own parts (block eigen-decomposition, propagators,
-modal loads, the step loop's input sampling and dense output: :mod:`.kernel_steps`,
-:mod:`.kernel_loop`, :mod:`.kernel_frames`, compiled meanwhile by the calling process). The helper
-says when the shared half is in numba's cache; the caller then compiles the modal step and its loop,
-and numba loads the shared half from the cache instead of compiling it again.
+kernel's call graph has parts that do not need each other, so two processes share them:
+
+- a helper process compiles the rope physics both steppers share (forces, assembly, Jacobian:
+  :mod:`.kernel`), says so on its stdout, then compiles the modal step (:mod:`.kernel_steps`) and
+  says so again;
+- meanwhile the calling process compiles the modal stepper's own parts (block eigen-decomposition,
+  propagators, modal loads, tensions, energy balance, the step loop's input sampling and dense
+  output: :mod:`.kernel_steps`, :mod:`.kernel_loop`, :mod:`.kernel_frames`); once the shared half is
+  cached, the step loop (which calls the step through a function pointer, so it compiles without
+  it) and the midpoint step; once the modal step is cached, it runs both steppers, which now load
+  everything from the cache.
+
+numba loads what the other process cached instead of compiling it again.
 
 With a warm cache (every run after the first) nothing is compiled, so no helper is started: loading
 takes a second or two. ``LIFTSIM_COMPILE_JOBS=1`` keeps the compile in one process.
@@ -33,8 +39,9 @@ if TYPE_CHECKING:
 
 _log = logging.getLogger(__name__)
 
-#: what the helper prints (one line) once the shared half is compiled and cached
+#: what the helper prints (one line each) once the shared half, then the modal step, are compiled and cached
 SHARED_READY = "liftsim-kernel-shared-ready"
+STEP_READY = "liftsim-kernel-step-ready"
 #: the environment variable that sets the number of compile processes (1 or 2; default 2 on 2+ cores)
 JOBS_ENV = "LIFTSIM_COMPILE_JOBS"
 
@@ -61,13 +68,22 @@ def warm_up(parallel: bool | None = None) -> float:
     try:
         model, inputs = warm_model()
         if helper is not None:
+            from liftsim_ros.physics.kernel_loop import compile_advance
+
             compile_modal_parts(model, inputs)
             _log.debug("compile: modal parts done at %.1f s", time.perf_counter() - w)
-            helper.wait_shared()
+            helper.wait_for(SHARED_READY)
             _log.debug("compile: shared half cached at %.1f s", time.perf_counter() - w)
-        ModalStepper(model, inputs, kernel="numba").advance_to(0.3)
-        _log.debug("compile: modal stepper done at %.1f s", time.perf_counter() - w)
-        MidpointStepper(model, inputs, kernel="numba").advance_to(0.06)
+            modal = ModalStepper(model, inputs, kernel="numba")
+            compile_advance(*modal.loop_args(np.array([0.3])))
+            MidpointStepper(model, inputs, kernel="numba").advance_to(0.06)
+            _log.debug("compile: step loop and midpoint step done at %.1f s", time.perf_counter() - w)
+            helper.wait_for(STEP_READY)
+            _log.debug("compile: modal step cached at %.1f s", time.perf_counter() - w)
+            modal.advance_to(0.3)
+        else:
+            ModalStepper(model, inputs, kernel="numba").advance_to(0.3)
+            MidpointStepper(model, inputs, kernel="numba").advance_to(0.06)
     finally:
         if helper is not None:
             helper.finish()
@@ -188,7 +204,7 @@ def _modal_physics(cm: CompiledModel, inputs: LiftInputs) -> None:
 
 
 class _Helper:
-    """The helper process: compiles the shared half, says so on its stdout, then the midpoint step."""
+    """The helper process: compiles the shared half and the modal step, saying so on its stdout after each."""
 
     def __init__(self, proc: subprocess.Popen[str], err_path: Path):
         self.proc = proc
@@ -210,11 +226,11 @@ class _Helper:
             return None
         return cls(proc, Path(err_name))
 
-    def wait_shared(self) -> None:
-        """Until the helper has cached the shared half, or has ended (then numba compiles what is missing)."""
+    def wait_for(self, ready: str) -> None:
+        """Until the helper prints ``ready`` (its part is cached) or ends (then numba compiles what is missing)."""
         assert self.proc.stdout is not None
         for line in self.proc.stdout:
-            if line.strip() == SHARED_READY:
+            if line.strip() == ready:
                 return
 
     def finish(self) -> None:
@@ -230,13 +246,21 @@ class _Helper:
             self.err_path.unlink(missing_ok=True)
 
 
-def _helper_main() -> int:
-    from liftsim_ros.physics.stepper import MidpointStepper
+def compile_step(model: RopeCarModel) -> None:
+    """The helper's second half: the modal step, with the signature the step loop declares for it (which the
+    per-step path uses too: ``kernel_loop.compile_step``)."""
+    from liftsim_ros.physics import kernel as k
+    from liftsim_ros.physics import kernel_loop as kl
 
+    kl.compile_step(k.CompiledModel(model).data)
+
+
+def _helper_main() -> int:
     model, inputs = warm_model()
     compile_shared(model, inputs)
     print(SHARED_READY, flush=True)
-    MidpointStepper(model, inputs, kernel="numba").advance_to(0.06)
+    compile_step(model)
+    print(STEP_READY, flush=True)
     return 0
 
 
