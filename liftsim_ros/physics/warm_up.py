@@ -3,11 +3,11 @@
 numba compiles a function only after every function it calls, one at a time, in one process. The
 kernel's call graph has parts that do not need each other, so two processes share them:
 
-- a helper process compiles the rope physics both steppers share (forces, assembly, Jacobian:
+- a helper process compiles the rope physics both steppers share (forces, assembly:
   :mod:`.kernel`), says so on its stdout, then compiles the modal step (:mod:`.kernel_steps`) and
   says so again;
 - meanwhile the calling process compiles the modal stepper's own parts (block eigen-decomposition,
-  propagators, modal loads, tensions, energy balance, the step loop's input sampling and dense
+  propagators, modal loads, Jacobian, tensions, energy balance, the step loop's input sampling and dense
   output: :mod:`.kernel_steps`, :mod:`.kernel_loop`, :mod:`.kernel_frames`); once the shared half is
   cached, the step loop (which calls the step through a function pointer, so it compiles without
   it) and the midpoint step; once the modal step is cached, it runs both steppers, which now load
@@ -126,8 +126,8 @@ def warm_model() -> tuple[RopeCarModel, LiftInputs]:
 
 
 def compile_shared(model: RopeCarModel, inputs: LiftInputs) -> None:
-    """The helper's first half: the rope physics the modal step calls (forces, assembly, Jacobian), with the
-    modal step's argument types."""
+    """The helper's first half: the rope physics both steppers call (forces, assembly), with the modal step's
+    argument types."""
     from liftsim_ros.physics import kernel as k
     from liftsim_ros.physics import kernel_steps as ks
 
@@ -139,7 +139,6 @@ def compile_shared(model: RopeCarModel, inputs: LiftInputs) -> None:
     b = np.zeros(n_slots)
     k.residual_force(cm.data, fb, nn, nn, nn, q, b, q, v)
     ks.acceleration(cm.data, fb, xi, car, cm.cv, cm.cv_len, cm.cv_state, q, v)  # the assembly, LU
-    k.nonlinear_jacobian(cm.data, fb, q, b)
 
 
 def compile_modal_parts(model: RopeCarModel, inputs: LiftInputs) -> None:
@@ -189,14 +188,15 @@ def compile_modal_parts(model: RopeCarModel, inputs: LiftInputs) -> None:
 
 
 def _modal_physics(cm: CompiledModel, inputs: LiftInputs) -> None:
-    """The rope physics only the steps call (tensions, energy balance): last, so the helper has cached the
-    strain parts they share with its forces by then."""
+    """The rope physics only the steps call (Jacobian, tensions, energy balance): last, so the helper has
+    cached the strain parts they share with its forces by then."""
     from liftsim_ros.physics import kernel as k
     from liftsim_ros.physics import kernel_steps as ks
 
     fb = k.frame_block(inputs.frame(0.0))[0]
     n = cm.model.n_dof
     q, b, nn = np.zeros(n), np.zeros(cm.constants.slot_pl.size), np.zeros((n, n))
+    k.nonlinear_jacobian(cm.data, fb, q, b)
     k.tension_totals(cm.data, fb, q, b)
     three = np.stack([fb, fb, fb])
     ks.step_balance(cm.data, three, (nn, nn, nn), (nn, nn, nn), (nn, nn, nn), (q, q, q), (b, b, b), (q, q, q),
