@@ -34,6 +34,7 @@ def _child(env: dict[str, str]) -> tuple[float, float]:
 
 def run_compile_bench(jobs: tuple[int, ...] = (1, 2), log: Callable[[str], None] = print) -> list[dict[str, object]]:
     rows: list[dict[str, object]] = []
+    colds: list[float] = []
     for j in jobs:
         with tempfile.TemporaryDirectory(prefix="liftsim-numba-cache-") as cache:
             env = dict(os.environ, NUMBA_CACHE_DIR=cache, OPENBLAS_NUM_THREADS="1")
@@ -43,6 +44,7 @@ def run_compile_bench(jobs: tuple[int, ...] = (1, 2), log: Callable[[str], None]
             cold, cold_wall = _child(env)
             log(f"compile: {j} process(es): {cold:.1f} s; loading it in a new process ...")
             warm, warm_wall = _child(env)
+            colds.append(cold)
             rows.append({
                 "processes": j,
                 "cold_compile_s": round(cold, 1),
@@ -53,7 +55,6 @@ def run_compile_bench(jobs: tuple[int, ...] = (1, 2), log: Callable[[str], None]
                 "load_avg_1min_end": round(os.getloadavg()[0], 2),
                 "cpu_count": os.cpu_count(),
             })  # fmt: skip
-    colds = [float(str(row["cold_compile_s"])) for row in rows]
     for row, cold in zip(rows, colds, strict=True):
         row["first_row_over_this"] = round(colds[0] / cold, 2) if cold > 0 else None
     return rows

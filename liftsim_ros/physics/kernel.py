@@ -40,6 +40,7 @@ from liftsim_ros.physics.kernel_linalg import (
     matmul,
     matmul_nt,
     matmul_tn,
+    matvec,
     matvec_t,
 )
 from liftsim_ros.physics.mode_blocks import dof_blocks
@@ -391,18 +392,6 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 #: multiply-adds; no assumption about NaN or infinity, so the non-finite checks still see them). A
 #: 35×35 BLAS call costs more in its call and its result's allocation than in its arithmetic.
 _jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
-
-
-@_jit_sum
-def matvec(A: Array, x: Array) -> Array:
-    """A x (A C-contiguous), a new array."""
-    out = np.empty(A.shape[0])
-    for i in range(A.shape[0]):
-        s = 0.0
-        for j in range(A.shape[1]):
-            s += A[i, j] * x[j]
-        out[i] = s
-    return out
 
 
 @_jit_sum

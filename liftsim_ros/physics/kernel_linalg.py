@@ -69,6 +69,18 @@ def matmul_nt(A: Array, B: Array) -> Array:
 
 
 @_jit_sum
+def matvec(A: Array, x: Array) -> Array:
+    """A x, a new array."""
+    out = np.empty(A.shape[0])
+    for i in range(A.shape[0]):
+        s = 0.0
+        for j in range(A.shape[1]):
+            s += A[i, j] * x[j]
+        out[i] = s
+    return out
+
+
+@_jit_sum
 def matvec_t(A: Array, x: Array) -> Array:
     """Aᵀ x, a new array."""
     out = np.zeros(A.shape[1])

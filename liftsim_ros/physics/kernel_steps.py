@@ -24,7 +24,6 @@ from liftsim_ros.physics.kernel import (
     jacobi_rotate,
     lu_factor,
     lu_solve,
-    matvec,
     nonlinear_force,
     nonlinear_jacobian,
     residual_force,
@@ -38,6 +37,7 @@ from liftsim_ros.physics.kernel_linalg import (
     matmul,
     matmul_nt,
     matmul_tn,
+    matvec,
     max_abs,
     max_abs_diff,
     symmetric_part,
@@ -516,16 +516,9 @@ def modal_step(
 
 @_jit
 def acceleration(
-    d: KernelRef,
-    fb: Array,
-    xi: Array,
-    car: float,
-    cv: Array,
-    cv_len: Array,
-    cv_state: NDArray[np.int64],
-    q: Array,
-    v: Array,
-) -> Array:
+    d: KernelRef, fb: Array, xi: Array, car: float, cv: Array, cv_len: Array, cv_state: NDArray[np.int64],
+    q: Array, v: Array,
+) -> Array:  # fmt: skip
     """M⁻¹ R(t, q, v) at one frame."""
     M, C, K, F, b = assemble(d, fb, xi, car, cv, cv_len, cv_state)
     r = residual_force(d, fb, M, C, K, F, b, q, v)
