@@ -45,10 +45,10 @@ def test_the_cache_is_cold_until_it_holds_the_step_loop(tmp_path: object) -> Non
 
 
 def test_the_ready_line_releases_the_caller_and_a_clean_exit_is_quiet(caplog: pytest.LogCaptureFixture) -> None:
-    code = f"print('compiling ...'); print({wu.SHARED_READY!r}, flush=True); import sys; sys.stdin.read()"
+    code = f"print('compiling ...'); print({wu.PHYSICS_READY!r}, flush=True); import sys; sys.stdin.read()"
     helper = wu._Helper.start([sys.executable, "-c", code])
     assert helper is not None
-    helper.wait_for(wu.SHARED_READY)  # returns on the line, while the helper is still running (reading its empty stdin)
+    helper.wait_for(wu.PHYSICS_READY)  # returns on the line, while the helper still runs (reading its empty stdin)
     with caplog.at_level(logging.WARNING, logger=wu.__name__):
         helper.finish()
     assert helper.proc.returncode == 0
@@ -60,7 +60,7 @@ def test_a_helper_that_fails_is_reported_with_its_error(caplog: pytest.LogCaptur
     code = "import sys; sys.stderr.write('numba exploded\\n'); sys.exit(3)"
     helper = wu._Helper.start([sys.executable, "-c", code])
     assert helper is not None
-    helper.wait_for(wu.SHARED_READY)  # returns at the end of its output: the caller then compiles what is missing
+    helper.wait_for(wu.PHYSICS_READY)  # returns at the end of its output: the caller then compiles what is missing
     with caplog.at_level(logging.WARNING, logger=wu.__name__):
         helper.finish()
     assert "kernel compile helper failed (exit 3)" in caplog.text

@@ -207,6 +207,8 @@ class _KernelRefProxy(structref.StructRefProxy):
 
 
 if TYPE_CHECKING:
+    from liftsim_ros.physics.kernel_table import PhysicsTable
+
     #: for the type checker the handle reads as the data it holds (the compiled code reads its fields)
     KernelRef: TypeAlias = KernelData
 else:
@@ -953,6 +955,14 @@ class CompiledModel:
         self.cv_len = np.ones(n_sec)
         self.cv_state = np.zeros(2, dtype=np.int64)
         self.n_rhs = 0
+
+    @property
+    def fx(self) -> PhysicsTable:
+        """The physics table the compiled steps call through (:mod:`.kernel_table`; one per process, built on
+        first use)."""
+        from liftsim_ros.physics.kernel_table import physics_table
+
+        return physics_table()
 
     def reset_damping_cache(self) -> None:
         self.cv_state[0] = 0

@@ -1,9 +1,10 @@
 """Keeps numba's on-disk cache of the compiled kernel consistent with the kernel's sources.
 
-numba keys a cached function by its own source file's timestamp only. The compiled modal
-step (:mod:`.kernel_steps`) links in the assembly (:mod:`.kernel`), and the step loop
-(:mod:`.kernel_loop`) the frames and the step's declared signature, so after an edit of
-``kernel.py`` a cached step would still run the old assembly, silently. :func:`purge_if_sources_changed` hashes every
+numba keys a cached function by its own source file's timestamp only. The compiled steps
+(:mod:`.kernel_steps`) link in helpers of :mod:`.kernel` and :mod:`.kernel_linalg` and are compiled
+against the physics table's declared types (:mod:`.kernel_table`), and the step loop
+(:mod:`.kernel_loop`) links the frames and declares the step's signature, so after an edit of
+``kernel.py`` a cached step would still run the old helpers, silently. :func:`purge_if_sources_changed` hashes every
 ``kernel*.py`` of this package and, when the hash differs from the one stamped beside the
 cache, deletes the cached kernel entries there (they recompile on first use) and stamps the
 new hash. A fresh clone has no cache, so it only writes the stamp.

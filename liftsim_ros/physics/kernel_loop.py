@@ -39,6 +39,7 @@ from liftsim_ros.physics.kernel_steps import (
     CODE_NOT_POSITIVE,
     modal_step,
 )
+from liftsim_ros.physics.kernel_table import TABLE_TYPE, PhysicsTable
 from liftsim_ros.physics.sway import TWO_PI
 
 Array = NDArray[np.float64]
@@ -282,8 +283,8 @@ def step_type(d_type: types.Type) -> types.FunctionType:
     a1, a2 = types.Array(f, 1, "C"), types.Array(f, 2, "C")
     mats = types.Tuple((a2, a2, a2, a1, a1))
     args = (
-        d_type, types.Array(f, 3, "C"), types.Array(f, 5, "C"), a1, a2, a1, types.Array(i, 1, "C"), a1, a1, a1,
-        f, f, i, f, f, a2, b, f, i, b, i, f, f, mats, b,
+        d_type, TABLE_TYPE, types.Array(f, 3, "C"), types.Array(f, 5, "C"), a1, a2, a1, types.Array(i, 1, "C"), a1,
+        a1, a1, f, f, i, f, f, a2, b, f, i, b, i, f, f, mats, b,
     )  # fmt: skip
     ret = types.Tuple((i, f, a1, a1, a1, i, f, a1, a2, i, a1, mats))
     return types.FunctionType(ret(*args))
@@ -301,8 +302,9 @@ def compile_step(d: object) -> None:
 
 def compile_advance(*args: Any) -> Any:
     """:func:`modal_advance` compiled (or loaded from numba's cache) for these arguments' types (its arguments
-    after ``step``): its compiled entry point. Needs no compiled modal step."""
-    argtypes = tuple(numba.typeof(a) for a in args)
+    after ``step``; an argument may be given as its numba type): its compiled entry point. Needs no compiled
+    modal step and no physics table."""
+    argtypes = tuple(a if isinstance(a, types.Type) else numba.typeof(a) for a in args)
     key = (step_type(argtypes[0]), *argtypes)
     cres: Any = modal_advance.overloads.get(key)
     if cres is None:
@@ -322,6 +324,7 @@ def advance(*args: Any) -> tuple[Any, ...]:
 def modal_advance(
     step: Any,
     d: KernelRef,
+    fx: PhysicsTable,
     fd: FrameData,
     dd: DriveData,
     sw: SwayData,
@@ -411,7 +414,7 @@ def modal_advance(
                     frame_into(fd, cars[m], sways[m], fbs[m], xis[m])
                     cacc[m] = cars[m, 2]
                 scode, err, q1, v1, a1, iters, lam0, tens, u, how, bal, end = step(
-                    d, fbs, xis, cacc, cv, cv_len, cv_state, q, v, a, sub, tol, max_iter, atol, rtol, U,
+                    d, fx, fbs, xis, cacc, cv, cv_len, cv_state, q, v, a, sub, tol, max_iter, atol, rtol, U,
                     warm_modes and have_modes, jac_tol, jac_sweeps, block_modes, energy_mode, energy_rtol_per_s,
                     energy_atol_j,
                     start, have_start,

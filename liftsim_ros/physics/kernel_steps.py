@@ -10,6 +10,8 @@ modes (:func:`jacobi_update`), with the full decomposition as the fallback.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numba
 import numpy as np
 from numpy.typing import NDArray
@@ -19,16 +21,11 @@ from liftsim_ros.physics.kernel import (
     ROW_TT,
     KernelRef,
     _cholesky_inverse,
-    assemble,
     axial_stiffness,
     jacobi_rotate,
     lu_factor,
     lu_solve,
-    nonlinear_force,
-    nonlinear_jacobian,
-    residual_force,
     strain_parts,
-    tension_totals,
 )
 from liftsim_ros.physics.kernel_linalg import (
     add_into,
@@ -46,6 +43,9 @@ from liftsim_ros.physics.kernel_linalg import (
     vlin3,
     vmin,
 )
+
+if TYPE_CHECKING:
+    from liftsim_ros.physics.kernel_table import PhysicsTable
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -344,6 +344,7 @@ def modal_damping(C: Array, phi: Array) -> Array:
 @_jit
 def modal_step(
     d: KernelRef,
+    fx: PhysicsTable,
     fbs: Array,
     xis: Array,
     cars: Array,
@@ -371,7 +372,8 @@ def modal_step(
 ) -> tuple[
     int, float, Array, Array, Array, int, float, Array, Array, int, Array, tuple[Array, Array, Array, Array, Array]
 ]:
-    """One step of ``ModalStepper`` from (q0, v0, a0) over h, frames at t0, t0 + h/2, t0 + h.
+    """One step of ``ModalStepper`` from (q0, v0, a0) over h, frames at t0, t0 + h/2, t0 + h; the rope physics
+    through the table ``fx`` (:mod:`.kernel_table`).
 
     ``energy_mode`` 0 off, 1 reject (the balance ratio counts as error), 2 flag: the energy-balance
     sentinel of ``energy_balance.BalanceMonitor``.
@@ -385,22 +387,22 @@ def modal_step(
     if have_start:
         M0, C0, K0, F0, b0 = start
     else:
-        M0, C0, K0, F0, b0 = assemble(d, fbs[0], xis[0], cars[0], cv, cv_len, cv_state)
-    Mm, Cm, Km, Fm, bm = assemble(d, fbs[1], xis[1], cars[1], cv, cv_len, cv_state)
-    M1, C1, K1, F1, b1 = assemble(d, fbs[2], xis[2], cars[2], cv, cv_len, cv_state)
+        M0, C0, K0, F0, b0 = fx.assemble(d, fbs[0], xis[0], cars[0], cv, cv_len, cv_state)
+    Mm, Cm, Km, Fm, bm = fx.assemble(d, fbs[1], xis[1], cars[1], cv, cv_len, cv_state)
+    M1, C1, K1, F1, b1 = fx.assemble(d, fbs[2], xis[2], cars[2], cv, cv_len, cv_state)
     qm = vlin3(1.0, q0, 0.5 * h, v0, 0.125 * h * h, a0)
     q1 = vlin3(1.0, q0, h, v0, 0.5 * h * h, a0)
     vm, v1 = vlin2(1.0, v0, 0.5 * h, a0), vlin2(1.0, v0, h, a0)
     a1 = a0.copy()
     if d.nonlinear:
-        Kbar = symmetric_part(lin2(1.0, Km, -1.0, nonlinear_jacobian(d, fbs[1], qm, bm)))
+        Kbar = symmetric_part(lin2(1.0, Km, -1.0, fx.nonlinear_jacobian(d, fbs[1], qm, bm)))
     else:
         Kbar = symmetric_part(Km)
     if block_modes:
-        lam, phi = block_eigh(Kbar, Mm, d.blk_start, d.blk_dofs)
+        lam, phi = fx.block_eigh(Kbar, Mm, d.blk_start, d.blk_dofs)
         u, how = U0, -1
     else:
-        lam, phi, u, how = generalized_eigh(Kbar, Mm, U0, warm, jac_tol, jac_sweeps)
+        lam, phi, u, how = fx.generalized_eigh(Kbar, Mm, U0, warm, jac_tol, jac_sweeps)
     lam_min = vmin(lam)
     empty = np.array([-1.0, 0.0, 0.0, 0.0])
     tens = np.zeros(d.n_sec)
@@ -430,7 +432,7 @@ def modal_step(
         twod[k] = 2.0 * dmp[k]
     dM0, dM1 = lin2(1.0, Mm, -1.0, M0), lin2(1.0, Mm, -1.0, M1)  # (and M̄ − M(tm) = 0)
 
-    r0 = residual_force(d, fbs[0], M0, C0, K0, F0, b0, q0, v0)
+    r0 = fx.residual_force(d, fbs[0], M0, C0, K0, F0, b0, q0, v0)
     add_into(r0, matvec(dM0, a0))
     g0 = modal_load(phit, phit_m, r0, v0, q0, twod, om2)
     eta1 = eta0.copy()
@@ -442,9 +444,9 @@ def modal_step(
     ddeta = np.empty((2, n))
     for it in range(max_iter):
         iters += 1
-        rm = residual_force(d, fbs[1], Mm, Cm, Km, Fm, bm, qm, vm)
+        rm = fx.residual_force(d, fbs[1], Mm, Cm, Km, Fm, bm, qm, vm)
         gm = modal_load(phit, phit_m, rm, vm, qm, twod, om2)
-        r1 = residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1)
+        r1 = fx.residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1)
         add_into(r1, matvec(dM1, a1))
         g1 = modal_load(phit, phit_m, r1, v1, q1, twod, om2)
         # g quadratic through (g0, gm, g1): the particular solution p0 + p1 t + p2 t² and the free motion
@@ -494,7 +496,7 @@ def modal_step(
             err = e
     bal = empty.copy()
     if energy_mode != 0:
-        slack, res, en, work = step_balance(
+        slack, res, en, work = fx.step_balance(
             d, fbs, (M0, Mm, M1), (C0, Cm, C1), (K0, Km, K1), (F0, Fm, F1), (b0, bm, b1), (q0, qm, q1),
             (v0, vm, v1), h,
         )  # fmt: skip
@@ -507,21 +509,21 @@ def modal_step(
                 err = max(err, abs(res) / allowed)
     if err > 1.0:
         return CODE_TOO_INACCURATE, err, q0, v0, a0, iters, lam_min, tens, u, how, bal, (M1, C1, K1, F1, b1)
-    r_end = residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1)
+    r_end = fx.residual_force(d, fbs[2], M1, C1, K1, F1, b1, q1, v1)
     lu, piv = lu_factor(M1)
     a1 = lu_solve(lu, piv, r_end)
-    tens = tension_totals(d, fbs[2], q1, b1)
+    tens = fx.tension_totals(d, fbs[2], q1, b1)
     return CODE_ACCEPTED, err, q1, v1, a1, iters, lam_min, tens, u, how, bal, (M1, C1, K1, F1, b1)
 
 
 @_jit
 def acceleration(
-    d: KernelRef, fb: Array, xi: Array, car: float, cv: Array, cv_len: Array, cv_state: NDArray[np.int64],
-    q: Array, v: Array,
+    d: KernelRef, fx: PhysicsTable, fb: Array, xi: Array, car: float, cv: Array, cv_len: Array,
+    cv_state: NDArray[np.int64], q: Array, v: Array,
 ) -> Array:  # fmt: skip
-    """M⁻¹ R(t, q, v) at one frame."""
-    M, C, K, F, b = assemble(d, fb, xi, car, cv, cv_len, cv_state)
-    r = residual_force(d, fb, M, C, K, F, b, q, v)
+    """M⁻¹ R(t, q, v) at one frame (the assembly and forces through the table ``fx``)."""
+    M, C, K, F, b = fx.assemble(d, fb, xi, car, cv, cv_len, cv_state)
+    r = fx.residual_force(d, fb, M, C, K, F, b, q, v)
     lu, piv = lu_factor(M)
     return lu_solve(lu, piv, r)
 
@@ -530,6 +532,7 @@ def acceleration(
 @_jit
 def midpoint_step(
     d: KernelRef,
+    fx: PhysicsTable,
     fb: Array,
     xi: Array,
     car: float,
@@ -547,7 +550,7 @@ def midpoint_step(
 
     Returns (code, q_new, v_new, iterations, tension totals at the midpoint frame).
     """
-    M, C, K, F, b = assemble(d, fb, xi, car, cv, cv_len, cv_state)
+    M, C, K, F, b = fx.assemble(d, fb, xi, car, cv, cv_len, cv_state)
     n = d.n
     A = np.empty((n, n))
     for i in range(n):
@@ -563,13 +566,13 @@ def midpoint_step(
     else:
         vm = vlin2(1.0, v, 0.5 * h, last_acc)
         qm = vlin2(1.0, q, 0.5 * h, vm)
-        J = nonlinear_jacobian(d, fb, qm, b)
+        J = fx.nonlinear_jacobian(d, fb, qm, b)
         lu, piv = lu_factor(lin2(1.0, A, -0.5 * h, J))
         ok = False
         for _ in range(max_iter):
             iters += 1
             qm = vlin2(1.0, q, 0.5 * h, vm)
-            resid = vlin3(1.0, matvec(A, vm), -1.0, base, -1.0, nonlinear_force(d, fb, qm, b))
+            resid = vlin3(1.0, matvec(A, vm), -1.0, base, -1.0, fx.nonlinear_force(d, fb, qm, b))
             dv = lu_solve(lu, piv, resid)
             vm = vlin2(1.0, vm, -1.0, dv)
             if max_abs(dv) <= tol * (1.0 + max_abs(vm)):
@@ -581,7 +584,7 @@ def midpoint_step(
     v_new = vlin2(2.0, vm, -1.0, v)
     if not (all_finite(q_new) and all_finite(v_new)):
         return CODE_NON_FINITE, q, v, iters, tens
-    tens = tension_totals(d, fb, q_new, b)
+    tens = fx.tension_totals(d, fb, q_new, b)
     return CODE_ACCEPTED, q_new, v_new, iters, tens
 
 

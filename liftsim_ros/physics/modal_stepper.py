@@ -166,6 +166,7 @@ class ModalStepper(StepperBase):
         energy_rtol_per_s: float = 1e-3,
         energy_atol_j: float = 1e-6,
         modes: str = DEFAULT_MODES,
+        a0: Array | None = None,
     ):
         super().__init__(model, inputs, t0_s, q0, v0, dt_s, tol, max_iter, min_dt_s, kernel)
         if modes not in MODE_BASES:
@@ -204,7 +205,9 @@ class ModalStepper(StepperBase):
         self._frame_data: FrameData | None = None
         if self._compiled is not None and hasattr(inputs, "frame_data"):
             self._frame_data = inputs.frame_data()
-        if self._compiled is not None:
+        if a0 is not None:
+            self.last_acc = np.array(a0, dtype=np.float64)
+        elif self._compiled is not None:
             self.last_acc = self._acceleration_numba(self._frame(self.t_s), self.q, self.v)
         else:
             self.last_acc = self._acceleration(*self._assemble(self.t_s), self.q, self.v)
@@ -243,7 +246,7 @@ class ModalStepper(StepperBase):
         fb, xi, car = frame_block(fr)
         self.stats.assemblies += 1
         self.stats.force_evaluations += 1
-        out: Array = ks.acceleration(cm.data, fb, xi, car, cm.cv, cm.cv_len, cm.cv_state, q, v)
+        out: Array = ks.acceleration(cm.data, cm.fx, fb, xi, car, cm.cv, cm.cv_len, cm.cv_state, q, v)
         return out
 
     # -- one step ------------------------------------------------------------
@@ -309,7 +312,7 @@ class ModalStepper(StepperBase):
         start = self._start_mats if self._start_mats is not None else self._no_start
         w = time.perf_counter()
         code, err, q1, v1, a1, iters, lam0, totals, u, how, bal, end = ks.modal_step(
-            cm.data, fbs, xis, cars, cm.cv, cm.cv_len, cm.cv_state, self._q, self._v, self._a, h, self.tol,
+            cm.data, cm.fx, fbs, xis, cars, cm.cv, cm.cv_len, cm.cv_state, self._q, self._v, self._a, h, self.tol,
             self.max_iter, self.atol_m, self.rtol, u0, warm, self.jacobi_tol, self.jacobi_sweeps,
             self._blocks is not None, ENERGY_MODE_CODES[bm.mode], bm.rtol_per_s, bm.atol_j, start, have_start,
         )  # fmt: skip
@@ -557,9 +560,10 @@ class ModalStepper(StepperBase):
             self._loop_refs = (motion, sway)  # keep them alive so their ids stay theirs
         return self._loop_cache
 
-    def loop_args(self, times: Array) -> tuple[object, ...]:
+    def loop_args(self, times: Array, table: object = None) -> tuple[object, ...]:
         """The compiled step loop's arguments (``kernel_loop.modal_advance`` after ``step``) from the current
-        state to ``times``; the loop must cover the inputs (:meth:`_loop_data`)."""
+        state to ``times``; the loop must cover the inputs (:meth:`_loop_data`). ``table``: in place of the
+        physics table (``kernel_table``), e.g. its numba type, to compile the loop without building it."""
         cm = self._compiled
         loop = self._loop_data()
         assert cm is not None and loop is not None and self._frame_data is not None
@@ -574,11 +578,11 @@ class ModalStepper(StepperBase):
         else:
             p_t0, p_h, prev_in = 0.0, 0.0, self._no_prev
         return (
-            cm.data, self._frame_data, dd, sw, cm.cv, cm.cv_len, cm.cv_state, self._t, self._q, self._v, self._a,
-            self._h, times, self._prev is not None, prev_in, p_t0, p_h, self.dt_s, self.min_dt_s, self.time_eps_s,
-            self.tol, self.max_iter, self.atol_m,
-            self.rtol, modes, self.warm_modes, self._modes is not None, self.jacobi_tol, self.jacobi_sweeps,
-            self._blocks is not None, ENERGY_MODE_CODES[bm.mode], bm.rtol_per_s, bm.atol_j, start, have_start,
+            cm.data, cm.fx if table is None else table, self._frame_data, dd, sw, cm.cv, cm.cv_len, cm.cv_state,
+            self._t, self._q, self._v, self._a, self._h, times, self._prev is not None, prev_in, p_t0, p_h, self.dt_s,
+            self.min_dt_s, self.time_eps_s, self.tol, self.max_iter, self.atol_m, self.rtol, modes, self.warm_modes,
+            self._modes is not None, self.jacobi_tol, self.jacobi_sweeps, self._blocks is not None,
+            ENERGY_MODE_CODES[bm.mode], bm.rtol_per_s, bm.atol_j, start, have_start,
         )  # fmt: skip
 
     def _advance_compiled(self, times: Array) -> tuple[Array, Array]:

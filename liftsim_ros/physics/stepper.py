@@ -498,7 +498,7 @@ class MidpointStepper(StepperBase):
         fb, xi, car = frame_block(fr)
         w = time.perf_counter()
         code, q_new, v_new, iters, totals = ks.midpoint_step(
-            cm.data, fb, xi, car, cm.cv, cm.cv_len, cm.cv_state, self.q, self.v, self.last_acc, h, self.tol,
+            cm.data, cm.fx, fb, xi, car, cm.cv, cm.cv_len, cm.cv_state, self.q, self.v, self.last_acc, h, self.tol,
             self.max_iter,
         )  # fmt: skip
         self.stats.kernel_s += time.perf_counter() - w

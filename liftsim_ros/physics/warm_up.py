@@ -1,17 +1,17 @@
 """Compiling the kernel before it is needed: numba, cached on disk, on two processes when the cache is cold.
 
 numba compiles a function only after every function it calls, one at a time, in one process. The
-kernel's call graph has parts that do not need each other, so two processes share them:
+steps call the rope physics through the physics table (:mod:`.kernel_table`), so the kernel falls
+into two halves that do not need each other:
 
-- a helper process compiles the rope physics both steppers share (forces, assembly:
-  :mod:`.kernel`), says so on its stdout, then compiles the modal step (:mod:`.kernel_steps`) and
-  says so again;
-- meanwhile the calling process compiles the modal stepper's own parts (block eigen-decomposition,
-  propagators, modal loads, Jacobian, tensions, energy balance, the step loop's input sampling and dense
-  output: :mod:`.kernel_steps`, :mod:`.kernel_loop`, :mod:`.kernel_frames`); once the shared half is
-  cached, the step loop (which calls the step through a function pointer, so it compiles without
-  it) and the midpoint step; once the modal step is cached, it runs both steppers, which now load
-  everything from the cache.
+- a helper process compiles the table's entries, the rope physics (assembly, forces, Jacobian,
+  tensions, energy balance, eigen-decompositions: :mod:`.kernel`, :mod:`.kernel_steps`), and says so
+  on its stdout;
+- meanwhile the calling process compiles the steps from the table's type alone: the modal step, the
+  step loop (which calls the step through a function pointer too), the midpoint step, the
+  acceleration, and the input sampling and frames they use (:mod:`.kernel_steps`, :mod:`.kernel_loop`,
+  :mod:`.kernel_frames`); once the helper is done, it runs both steppers, which load everything from
+  the cache.
 
 numba loads what the other process cached instead of compiling it again.
 
@@ -28,20 +28,18 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 if TYPE_CHECKING:
     from liftsim_ros.physics.builders import LiftInputs
-    from liftsim_ros.physics.kernel import CompiledModel
     from liftsim_ros.physics.model import RopeCarModel
 
 _log = logging.getLogger(__name__)
 
-#: what the helper prints (one line each) once the shared half, then the modal step, are compiled and cached
-SHARED_READY = "liftsim-kernel-shared-ready"
-STEP_READY = "liftsim-kernel-step-ready"
+#: what the helper prints (one line) once the physics table's entries are compiled and cached
+PHYSICS_READY = "liftsim-kernel-physics-ready"
 #: the environment variable that sets the number of compile processes (1 or 2; default 2 on 2+ cores)
 JOBS_ENV = "LIFTSIM_COMPILE_JOBS"
 
@@ -68,22 +66,13 @@ def warm_up(parallel: bool | None = None) -> float:
     try:
         model, inputs = warm_model()
         if helper is not None:
-            from liftsim_ros.physics.kernel_loop import compile_advance
-
-            compile_modal_parts(model, inputs)
-            _log.debug("compile: modal parts done at %.1f s", time.perf_counter() - w)
-            helper.wait_for(SHARED_READY)
-            _log.debug("compile: shared half cached at %.1f s", time.perf_counter() - w)
-            modal = ModalStepper(model, inputs, kernel="numba")
-            compile_advance(*modal.loop_args(np.array([0.3])))
-            MidpointStepper(model, inputs, kernel="numba").advance_to(0.06)
-            _log.debug("compile: step loop and midpoint step done at %.1f s", time.perf_counter() - w)
-            helper.wait_for(STEP_READY)
-            _log.debug("compile: modal step cached at %.1f s", time.perf_counter() - w)
-            modal.advance_to(0.3)
-        else:
-            ModalStepper(model, inputs, kernel="numba").advance_to(0.3)
-            MidpointStepper(model, inputs, kernel="numba").advance_to(0.06)
+            compile_steps(model, inputs)
+            _log.debug("compile: steps done at %.1f s", time.perf_counter() - w)
+            helper.wait_for(PHYSICS_READY)
+            _log.debug("compile: physics table cached at %.1f s", time.perf_counter() - w)
+        # (what is cached loads; in one process, the table's entries compile here, then the steps)
+        ModalStepper(model, inputs, kernel="numba").advance_to(0.3)
+        MidpointStepper(model, inputs, kernel="numba").advance_to(0.06)
     finally:
         if helper is not None:
             helper.finish()
@@ -125,85 +114,50 @@ def warm_model() -> tuple[RopeCarModel, LiftInputs]:
     return build_lift(case, trip, HarmonicSway(0.1, 0.3, 0.0, 0.25), CubicModeShape(), moving=True)
 
 
-def compile_shared(model: RopeCarModel, inputs: LiftInputs) -> None:
-    """The helper's first half: the rope physics both steppers call (forces, assembly), with the modal step's
-    argument types."""
-    from liftsim_ros.physics import kernel as k
-    from liftsim_ros.physics import kernel_steps as ks
+def compile_physics() -> None:
+    """The helper's half: every entry of the physics table, for its declared types, and the table's
+    constructor (no model needed)."""
+    from liftsim_ros.physics.kernel_table import compile_table
 
-    cm = k.CompiledModel(model)
-    fb, xi, car = k.frame_block(inputs.frame(0.0))
-    n, n_slots = model.n_dof, cm.constants.slot_pl.size
-    q, v, nn = np.zeros(n), np.zeros(n), np.zeros((n, n))
-    # the forces first: the caller's own half needs their strain parts (nonlinear_jacobian, step_balance)
-    b = np.zeros(n_slots)
-    k.residual_force(cm.data, fb, nn, nn, nn, q, b, q, v)
-    ks.acceleration(cm.data, fb, xi, car, cm.cv, cm.cv_len, cm.cv_state, q, v)  # the assembly, LU
+    compile_table()
 
 
-def compile_modal_parts(model: RopeCarModel, inputs: LiftInputs) -> None:
-    """The caller's first half: the modal stepper's functions that need none of the shared physics, each
-    called once with the argument types the modal step and its loop give it."""
+def compile_steps(model: RopeCarModel, inputs: LiftInputs) -> None:
+    """The caller's half: the steps, each for the argument types its stepper gives it, with the physics
+    table's numba type in place of the table (so none of the rope physics compiles here)."""
     from liftsim_ros.physics import kernel as k
     from liftsim_ros.physics import kernel_frames as kf
-    from liftsim_ros.physics import kernel_linalg as la
     from liftsim_ros.physics import kernel_loop as kl
     from liftsim_ros.physics import kernel_steps as ks
+    from liftsim_ros.physics.kernel_table import TABLE_TYPE
+    from liftsim_ros.physics.modal_stepper import ModalStepper
 
-    n = model.n_dof
     cm = k.CompiledModel(model)
-    eye, x = np.eye(n), np.ones(n)
-    # (with the generalised eigh, the Jacobi update and the matrix products they call)
-    ks.block_eigh(eye, eye, cm.constants.blk_start, cm.constants.blk_dofs)
-    ks.propagators(x, 0.1 * x, np.array([0.05, 0.1]))
-    ks.modal_damping(eye, eye)
-    ks.modal_load(eye, eye, x, x, x, x, x)
-    ks.quad_form(eye, x, x)
-    ks.dot(x, x)
-    la.matvec(eye, x)
-    la.vlin2(1.0, x, 0.5, x)
-    la.vlin3(1.0, x, 0.5, x, 0.25, x)
-    la.lin2(1.0, eye, -1.0, eye)
-    la.symmetric_part(eye)
-    la.transpose(eye)
-    la.vmin(x)
-    la.max_abs(x)
-    la.max_abs_diff(x, x)
-    la.all_finite(x)
-    la.add_into(x.copy(), x)
-    _modal_physics(cm, inputs)
+    kl.compile_step(cm.data)  # the modal step, with the signature the loop declares for it
+    modal = ModalStepper(model, inputs, kernel="numba", a0=np.zeros(model.n_dof))  # (computing it needs physics)
+    kl.compile_advance(*modal.loop_args(np.array([0.3]), table=TABLE_TYPE))
+    n = model.n_dof
+    fb, xi, car = k.frame_block(inputs.frame(0.0))
+    q = np.zeros(n)
+    state = (cm.cv, cm.cv_len, cm.cv_state, q, q)
+    _compile_for(ks.acceleration, cm.data, TABLE_TYPE, fb, xi, car, *state)
+    _compile_for(ks.midpoint_step, cm.data, TABLE_TYPE, fb, xi, car, *state, q, 0.01, 1e-10, 8)
+    # the per-step path's frames (the loop samples its own)
     fd = inputs.frame_data()
-    dd, sw = kl.drive_data(inputs.motion), kl.sway_data(inputs.sway)
-    if fd is None or dd is None or sw is None:  # (the warm model's inputs always compile; be safe anyway)
-        return
-    cars, sways = np.zeros((3, 4)), np.zeros((3, 2, 3))
-    for m in range(3):
-        kl.drive_sample(dd, 0.1 * m, cars[m])
-        kl.sway_sample(sw, 0.1 * m, sways[m])
-    kf.frame_blocks(fd, cars, sways)
-    prev, out = np.zeros((3, n)), np.zeros((2, 3, n))
-    kl._emit(np.array([0.0, 0.1]), 0, 0.1, True, 0.0, 0.1, prev, x, x, x, out, np.zeros(2))
-    kl._grow(np.zeros((64, kl.ATT_COLS)), 0)
+    if fd is not None:
+        kf.frame_blocks(fd, np.zeros((3, 4)), np.zeros((3, 2, 3)))
 
 
-def _modal_physics(cm: CompiledModel, inputs: LiftInputs) -> None:
-    """The rope physics only the steps call (Jacobian, tensions, energy balance): last, so the helper has
-    cached the strain parts they share with its forces by then."""
-    from liftsim_ros.physics import kernel as k
-    from liftsim_ros.physics import kernel_steps as ks
+def _compile_for(fn: Any, *args: Any) -> None:
+    """Compile the numba function ``fn`` for these arguments' types (an argument may be given as its type)."""
+    import numba
+    from numba.core import types
 
-    fb = k.frame_block(inputs.frame(0.0))[0]
-    n = cm.model.n_dof
-    q, b, nn = np.zeros(n), np.zeros(cm.constants.slot_pl.size), np.zeros((n, n))
-    k.nonlinear_jacobian(cm.data, fb, q, b)
-    k.tension_totals(cm.data, fb, q, b)
-    three = np.stack([fb, fb, fb])
-    ks.step_balance(cm.data, three, (nn, nn, nn), (nn, nn, nn), (nn, nn, nn), (q, q, q), (b, b, b), (q, q, q),
-                    (q, q, q), 0.1)  # fmt: skip
+    fn.compile(tuple(a if isinstance(a, types.Type) else numba.typeof(a) for a in args))
 
 
 class _Helper:
-    """The helper process: compiles the shared half and the modal step, saying so on its stdout after each."""
+    """The helper process: compiles the physics table's entries, saying so on its stdout."""
 
     def __init__(self, proc: subprocess.Popen[str], err_path: Path):
         self.proc = proc
@@ -245,21 +199,9 @@ class _Helper:
             self.err_path.unlink(missing_ok=True)
 
 
-def compile_step(model: RopeCarModel) -> None:
-    """The helper's second half: the modal step, with the signature the step loop declares for it (which the
-    per-step path uses too: ``kernel_loop.compile_step``)."""
-    from liftsim_ros.physics import kernel as k
-    from liftsim_ros.physics import kernel_loop as kl
-
-    kl.compile_step(k.CompiledModel(model).data)
-
-
 def _helper_main() -> int:
-    model, inputs = warm_model()
-    compile_shared(model, inputs)
-    print(SHARED_READY, flush=True)
-    compile_step(model)
-    print(STEP_READY, flush=True)
+    compile_physics()
+    print(PHYSICS_READY, flush=True)
     return 0
 
 
