@@ -29,7 +29,8 @@ def test_an_entry_whose_function_returns_another_type_is_named(monkeypatch: pyte
     wrong = types.FunctionType(a2(k.KERNEL_REF_TYPE, a2, a1, a1))  # tension_totals returns a vector
     fields = tuple((n, wrong if n == "tension_totals" else t) for n, t in kt.TABLE_FIELDS)
     monkeypatch.setattr(kt, "TABLE_FIELDS", fields)
-    with pytest.raises(TypeError, match=r"'tension_totals'.*returns array\(float64, 1d, C\).*declares array\(float64, 2d"):
+    want = r"'tension_totals'.*returns array\(float64, 1d, C\).*declares array\(float64, 2d"
+    with pytest.raises(TypeError, match=want):
         kt.compile_entry("tension_totals")
 
 

@@ -296,7 +296,7 @@ structref.define_boxing(KernelRefType, _KernelRefProxy)
 KERNEL_REF_TYPE = KernelRefType(list(KERNEL_REF_FIELDS))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _new_ref(d: KernelData) -> KernelRef:
     r = structref.new(KERNEL_REF_TYPE)  # type: ignore[call-arg,var-annotated]  # (a numba intrinsic)
     r.n = d.n
@@ -389,11 +389,16 @@ def frame_block(fr: InputFrame) -> tuple[Array, Array, float]:
 # ---------------------------------------------------------------------------------------------
 # compiled pieces
 # ---------------------------------------------------------------------------------------------
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+#: no C-callable wrapper (numba's cfunc wrapper, which only a call through a function pointer uses: a
+#: quarter of the machine code numba generated for the kernel was such wrappers)
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
+#: an entry of the physics table (:mod:`.kernel_table`), which the steps call through a pointer
+_jit_entry = numba.njit(cache=True, nogil=True, error_model="numpy")
 #: the small dense products of a step: loops the compiler may reorder (sums in any order, fused
 #: multiply-adds; no assumption about NaN or infinity, so the non-finite checks still see them). A
 #: 35×35 BLAS call costs more in its call and its result's allocation than in its arithmetic.
-_jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
+_jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True,
+                     fastmath={"reassoc", "contract"})  # fmt: skip
 
 
 @_jit_sum
@@ -646,7 +651,7 @@ def _vertical_damping(d: KernelRef, kv: Array, mv: Array) -> Array:
     return ct
 
 
-@_jit
+@_jit_entry
 def assemble(
     d: KernelRef, fb: Array, xi: Array, car_acc: float, cv: Array, cv_len: Array, cv_state: IntArray
 ) -> tuple[Array, Array, Array, Array, Array]:
@@ -812,7 +817,7 @@ def strain_parts(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> tuple[Array,
     return e, slope, a0a
 
 
-@_jit
+@_jit_entry
 def nonlinear_force(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> Array:
     n = d.n
     out = np.zeros(n)
@@ -837,7 +842,7 @@ def nonlinear_force(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> Array:
     return out
 
 
-@_jit
+@_jit_entry
 def nonlinear_jacobian(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> Array:
     n, n_sec = d.n, d.n_sec
     J = np.zeros((n, n))
@@ -895,7 +900,7 @@ def nonlinear_jacobian(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> Array:
     return J
 
 
-@_jit
+@_jit_entry
 def residual_force(
     d: KernelRef, fb: Array, M: Array, C: Array, K: Array, F: Array, bnd0: Array, q: Array, v: Array
 ) -> Array:
@@ -926,7 +931,7 @@ def rhs(
     return out
 
 
-@_jit
+@_jit_entry
 def tension_totals(d: KernelRef, fb: Array, q: Array, bnd0: Array) -> Array:
     """Total tension per rope of each section (quasi-static minimum + EA e, before clipping), N."""
     out = np.empty(d.n_sec)

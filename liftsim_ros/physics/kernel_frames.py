@@ -101,7 +101,7 @@ def frame_spec(inputs: object) -> FrameData | None:
     )  # fmt: skip
 
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)  # (as kernel._jit)
 
 
 @_jit

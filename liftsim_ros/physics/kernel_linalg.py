@@ -21,9 +21,10 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)  # (as kernel._jit)
 #: sums in any order and fused multiply-adds; NaN and infinity are still propagated and seen
-_jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
+_jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True,
+                     fastmath={"reassoc", "contract"})  # fmt: skip
 
 
 @_jit_sum

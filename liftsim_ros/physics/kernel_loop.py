@@ -131,7 +131,7 @@ def sway_data(sway: object) -> SwayData | None:
     )  # fmt: skip
 
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)  # (as kernel._jit)
 
 
 @_jit

@@ -54,8 +54,11 @@ Nodes = tuple[Array, Array, Array]
 
 CODE_ACCEPTED, CODE_TOO_INACCURATE, CODE_NOT_CONVERGED, CODE_NON_FINITE, CODE_NOT_POSITIVE = range(5)
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
-_jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)  # (as kernel._jit)
+#: called through a pointer: by the step loop (the modal step) or from the physics table
+_jit_entry = numba.njit(cache=True, nogil=True, error_model="numpy")
+_jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True,
+                     fastmath={"reassoc", "contract"})  # fmt: skip
 
 
 # ---- eigen-decomposition, warm-started -----------------------------------------------------
@@ -122,7 +125,7 @@ def jacobi_update(A: Array, U0: Array, tol: float, max_sweeps: int | np.int64) -
     return lam_sorted, V_sorted, sweeps
 
 
-@_jit
+@_jit_entry
 def generalized_eigh(
     K: Array, M: Array, U0: Array, warm: bool | np.bool_, jac_tol: float, jac_sweeps: int | np.int64
 ) -> tuple[Array, Array, Array, int]:
@@ -166,7 +169,7 @@ def generalized_eigh(
     return lam, phi, u, how
 
 
-@_jit
+@_jit_entry
 def block_eigh(K: Array, M: Array, starts: IntArray, dofs: IntArray) -> tuple[Array, Array]:
     """``modal_stepper._block_eigh``: each DOF block's generalised eigenproblem (:func:`generalized_eigh`),
     the modes in block order."""
@@ -271,7 +274,7 @@ def _any_slack(d: KernelRef, fb: Array, q: Array, b: Array) -> bool:
     return False
 
 
-@_jit
+@_jit_entry
 def step_balance(
     d: KernelRef, fbs: Array, Ms: Nodes, Cs: Nodes, Ks: Nodes, Fs: Nodes, bs: Nodes, qs: Nodes, vs: Nodes, h: float
 ) -> tuple[bool, float, float, float]:
@@ -341,7 +344,7 @@ def modal_damping(C: Array, phi: Array) -> Array:
 
 
 # ---- the modal step --------------------------------------------------------------------------
-@_jit
+@_jit_entry
 def modal_step(
     d: KernelRef,
     fx: PhysicsTable,

@@ -103,7 +103,7 @@ _FUNCTIONS: dict[str, Any] = {
 }
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _new_table(
     assemble: Any, residual_force: Any, nonlinear_jacobian: Any, nonlinear_force: Any, tension_totals: Any,
     step_balance: Any, block_eigh: Any, generalized_eigh: Any,

@@ -206,4 +206,9 @@ def _helper_main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(_helper_main())
+    _rc = _helper_main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # what it compiled is on disk already: leave without the interpreter's teardown (~0.4 s that the
+    # caller would wait for)
+    os._exit(_rc)
