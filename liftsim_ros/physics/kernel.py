@@ -33,6 +33,10 @@ from numba.experimental import structref
 from numpy.typing import NDArray
 
 from liftsim_ros.physics.kernel_cache import set_opt_level
+from liftsim_ros.physics.kernel_jit import jit as _jit
+from liftsim_ros.physics.kernel_jit import jit_constructor
+from liftsim_ros.physics.kernel_jit import jit_entry as _jit_entry
+from liftsim_ros.physics.kernel_jit import jit_sum as _jit_sum
 from liftsim_ros.physics.kernel_linalg import (
     add_block,
     add_into,
@@ -296,7 +300,7 @@ structref.define_boxing(KernelRefType, _KernelRefProxy)
 KERNEL_REF_TYPE = KernelRefType(list(KERNEL_REF_FIELDS))
 
 
-@numba.njit(cache=True, no_cfunc_wrapper=True)
+@jit_constructor
 def _new_ref(d: KernelData) -> KernelRef:
     r = structref.new(KERNEL_REF_TYPE)  # type: ignore[call-arg,var-annotated]  # (a numba intrinsic)
     r.n = d.n
@@ -389,16 +393,6 @@ def frame_block(fr: InputFrame) -> tuple[Array, Array, float]:
 # ---------------------------------------------------------------------------------------------
 # compiled pieces
 # ---------------------------------------------------------------------------------------------
-#: no C-callable wrapper (numba's cfunc wrapper, which only a call through a function pointer uses: a
-#: quarter of the machine code numba generated for the kernel was such wrappers)
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
-#: an entry of the physics table (:mod:`.kernel_table`), which the steps call through a pointer
-_jit_entry = numba.njit(cache=True, nogil=True, error_model="numpy")
-#: the small dense products of a step: loops the compiler may reorder (sums in any order, fused
-#: multiply-adds; no assumption about NaN or infinity, so the non-finite checks still see them). A
-#: 35×35 BLAS call costs more in its call and its result's allocation than in its arithmetic.
-_jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True,
-                     fastmath={"reassoc", "contract"})  # fmt: skip
 
 
 @_jit_sum

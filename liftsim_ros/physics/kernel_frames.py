@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, NamedTuple
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -33,6 +32,7 @@ from liftsim_ros.physics.kernel import (
     ROW_ZTD,
     ROW_ZTDD,
 )
+from liftsim_ros.physics.kernel_jit import jit as _jit
 from liftsim_ros.physics.model import InputFrame
 
 if TYPE_CHECKING:
@@ -101,7 +101,6 @@ def frame_spec(inputs: object) -> FrameData | None:
     )  # fmt: skip
 
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)  # (as kernel._jit)
 
 
 @_jit

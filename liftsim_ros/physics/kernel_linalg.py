@@ -15,16 +15,13 @@ helpers do not check shapes, their callers' shapes are fixed by the model.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+from liftsim_ros.physics.kernel_jit import jit as _jit
+from liftsim_ros.physics.kernel_jit import jit_sum as _jit_sum
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)  # (as kernel._jit)
-#: sums in any order and fused multiply-adds; NaN and infinity are still propagated and seen
-_jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True,
-                     fastmath={"reassoc", "contract"})  # fmt: skip
+Array = NDArray[np.float64]
 
 
 @_jit_sum

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from liftsim_ros.physics.kernel import ROW_TB, ROW_TT, KernelRef
 from liftsim_ros.physics.kernel_frames import FrameData, frame_into
+from liftsim_ros.physics.kernel_jit import jit as _jit
 from liftsim_ros.physics.kernel_linalg import copy_into
 from liftsim_ros.physics.kernel_steps import (
     CODE_ACCEPTED,
@@ -131,7 +132,6 @@ def sway_data(sway: object) -> SwayData | None:
     )  # fmt: skip
 
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)  # (as kernel._jit)
 
 
 @_jit

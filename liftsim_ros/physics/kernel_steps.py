@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -27,6 +26,9 @@ from liftsim_ros.physics.kernel import (
     lu_solve,
     strain_parts,
 )
+from liftsim_ros.physics.kernel_jit import jit as _jit
+from liftsim_ros.physics.kernel_jit import jit_entry as _jit_entry
+from liftsim_ros.physics.kernel_jit import jit_sum as _jit_sum
 from liftsim_ros.physics.kernel_linalg import (
     add_into,
     all_finite,
@@ -54,11 +56,6 @@ Nodes = tuple[Array, Array, Array]
 
 CODE_ACCEPTED, CODE_TOO_INACCURATE, CODE_NOT_CONVERGED, CODE_NON_FINITE, CODE_NOT_POSITIVE = range(5)
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)  # (as kernel._jit)
-#: called through a pointer: by the step loop (the modal step) or from the physics table
-_jit_entry = numba.njit(cache=True, nogil=True, error_model="numpy")
-_jit_sum = numba.njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True,
-                     fastmath={"reassoc", "contract"})  # fmt: skip
 
 
 # ---- eigen-decomposition, warm-started -----------------------------------------------------

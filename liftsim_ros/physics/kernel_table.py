@@ -20,7 +20,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-import numba
 from numba.core import types
 from numba.experimental import structref
 
@@ -32,6 +31,7 @@ from liftsim_ros.physics.kernel import (
     residual_force,
     tension_totals,
 )
+from liftsim_ros.physics.kernel_jit import jit_constructor
 from liftsim_ros.physics.kernel_steps import block_eigh, generalized_eigh, step_balance
 
 if TYPE_CHECKING:
@@ -103,7 +103,7 @@ _FUNCTIONS: dict[str, Any] = {
 }
 
 
-@numba.njit(cache=True, no_cfunc_wrapper=True)
+@jit_constructor
 def _new_table(
     assemble: Any, residual_force: Any, nonlinear_jacobian: Any, nonlinear_force: Any, tension_totals: Any,
     step_balance: Any, block_eigh: Any, generalized_eigh: Any,
