@@ -44,6 +44,15 @@ def test_the_cache_is_cold_until_it_holds_the_step_loop(tmp_path: object) -> Non
     assert not wu.cache_is_cold(cache)
 
 
+def test_the_shared_entries_go_to_the_first_process_that_claims_them(tmp_path: object) -> None:
+    claims = str(tmp_path)
+    assert wu.claim(claims)  # the first asks: it compiles them
+    assert not wu.claim(claims)  # the other does not
+    assert not wu.claim(claims)
+    assert wu.claim(None)  # one process: it compiles everything
+    assert wu.claim(str(tmp_path) + "/no/such/dir")  # an unusable directory: compile (at worst twice)
+
+
 def test_the_ready_line_releases_the_caller_and_a_clean_exit_is_quiet(caplog: pytest.LogCaptureFixture) -> None:
     code = f"print('compiling ...'); print({wu.PHYSICS_READY!r}, flush=True); import sys; sys.stdin.read()"
     helper = wu._Helper.start([sys.executable, "-c", code])

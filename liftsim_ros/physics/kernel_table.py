@@ -141,10 +141,12 @@ def compile_entry(name: str) -> None:
                         f"{sig.return_type}")  # fmt: skip
 
 
-def compile_table() -> None:
-    """Compile (or load from numba's cache) every entry and the table's constructor, without building it."""
+def compile_table(names: tuple[str, ...] | None = None) -> None:
+    """Compile (or load from numba's cache) the entries ``names`` (default: all) and the table's constructor,
+    without building it."""
     for name, _ in TABLE_FIELDS:
-        compile_entry(name)
+        if names is None or name in names:
+            compile_entry(name)
     args = tuple(ft for _, ft in TABLE_FIELDS)
     if args not in _new_table.overloads:
         _new_table.compile(TABLE_TYPE(*args))

@@ -6,7 +6,7 @@ into two halves that do not need each other:
 
 - a helper process compiles the table's entries, the rope physics (assembly, forces, Jacobian,
   tensions, energy balance, eigen-decompositions: :mod:`.kernel`, :mod:`.kernel_steps`), and says so
-  on its stdout;
+  on its stdout; the eigen-decompositions go to whichever process gets to them first;
 - meanwhile the calling process compiles the steps from the table's type alone: the modal step, the
   step loop (which calls the step through a function pointer too), the midpoint step, the
   acceleration, and the input sampling and frames they use (:mod:`.kernel_steps`, :mod:`.kernel_loop`,
@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -66,7 +67,7 @@ def warm_up(parallel: bool | None = None) -> float:
     try:
         model, inputs = warm_model()
         if helper is not None:
-            compile_steps(model, inputs)
+            compile_steps(model, inputs, helper.claims_dir)
             _log.debug("compile: steps done at %.1f s", time.perf_counter() - w)
             helper.wait_for(PHYSICS_READY)
             _log.debug("compile: physics table cached at %.1f s", time.perf_counter() - w)
@@ -114,22 +115,46 @@ def warm_model() -> tuple[RopeCarModel, LiftInputs]:
     return build_lift(case, trip, HarmonicSway(0.1, 0.3, 0.0, 0.25), CubicModeShape(), moving=True)
 
 
-def compile_physics() -> None:
-    """The helper's half: every entry of the physics table, for its declared types, and the table's
-    constructor (no model needed)."""
-    from liftsim_ros.physics.kernel_table import compile_table
+#: the physics table's entries either process may compile: the eigen-decompositions need none of the rope
+#: physics the helper compiles first, so whichever process gets to them first takes them (:func:`claim`)
+SHARED_ENTRIES = ("generalized_eigh", "block_eigh")
+#: the environment variable naming the directory of the two processes' claims (:func:`claim`)
+CLAIMS_ENV = "LIFTSIM_COMPILE_CLAIMS"
 
-    compile_table()
+
+def claim(claims_dir: str | None) -> bool:
+    """Whether this process takes :data:`SHARED_ENTRIES` (the first to ask does; with no directory, always).
+    Which half finishes first depends on the host (this 2-core host's speed wanders ~2x, unevenly)."""
+    if not claims_dir:
+        return True
+    try:
+        os.close(os.open(os.path.join(claims_dir, "shared-entries"), os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+    except FileExistsError:
+        return False
+    except OSError:  # (an unusable directory: compile it; at worst both processes do)
+        return True
+    return True
 
 
-def compile_steps(model: RopeCarModel, inputs: LiftInputs) -> None:
+def compile_physics(claims_dir: str | None = None) -> None:
+    """The helper's half: the physics table's entries, for their declared types, and the table's constructor
+    (no model needed); :data:`SHARED_ENTRIES` last, if the caller has not claimed them."""
+    from liftsim_ros.physics.kernel_table import TABLE_FIELDS, compile_table
+
+    compile_table(tuple(name for name, _ in TABLE_FIELDS if name not in SHARED_ENTRIES))
+    if claim(claims_dir):
+        compile_table(SHARED_ENTRIES)
+
+
+def compile_steps(model: RopeCarModel, inputs: LiftInputs, claims_dir: str | None = None) -> None:
     """The caller's half: the steps, each for the argument types its stepper gives it, with the physics
-    table's numba type in place of the table (so none of the rope physics compiles here)."""
+    table's numba type in place of the table (so none of the rope physics compiles here), then the
+    table's :data:`SHARED_ENTRIES` if the helper has not claimed them."""
     from liftsim_ros.physics import kernel as k
     from liftsim_ros.physics import kernel_frames as kf
     from liftsim_ros.physics import kernel_loop as kl
     from liftsim_ros.physics import kernel_steps as ks
-    from liftsim_ros.physics.kernel_table import TABLE_TYPE
+    from liftsim_ros.physics.kernel_table import TABLE_TYPE, compile_entry
     from liftsim_ros.physics.modal_stepper import ModalStepper
 
     cm = k.CompiledModel(model)
@@ -146,6 +171,10 @@ def compile_steps(model: RopeCarModel, inputs: LiftInputs) -> None:
     fd = inputs.frame_data()
     if fd is not None:
         kf.frame_blocks(fd, np.zeros((3, 4)), np.zeros((3, 2, 3)))
+    if claim(claims_dir):
+        _log.debug("compile: the caller takes %s", ", ".join(SHARED_ENTRIES))
+        for name in SHARED_ENTRIES:
+            compile_entry(name)
 
 
 def _compile_for(fn: Any, *args: Any) -> None:
@@ -159,25 +188,30 @@ def _compile_for(fn: Any, *args: Any) -> None:
 class _Helper:
     """The helper process: compiles the physics table's entries, saying so on its stdout."""
 
-    def __init__(self, proc: subprocess.Popen[str], err_path: Path):
+    def __init__(self, proc: subprocess.Popen[str], err_path: Path, claims_dir: str):
         self.proc = proc
         self.err_path = err_path
+        #: where the two processes claim :data:`SHARED_ENTRIES` (:func:`claim`)
+        self.claims_dir = claims_dir
 
     @classmethod
     def start(cls, argv: list[str] | None = None) -> _Helper | None:
         """The helper (``argv``: another command, for tests), or None if it could not start."""
         fd, err_name = tempfile.mkstemp(prefix="liftsim-compile-", suffix=".log")
+        claims_dir = tempfile.mkdtemp(prefix="liftsim-compile-claims-")
         try:
             with os.fdopen(fd, "w") as err_file:
                 proc = subprocess.Popen(
                     argv or [sys.executable, "-m", "liftsim_ros.physics.warm_up"],
                     stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=err_file, text=True,
+                    env={**os.environ, CLAIMS_ENV: claims_dir},
                 )  # fmt: skip
         except OSError as exc:
             _log.warning("kernel compile helper did not start (%s): compiling in one process", exc)
             Path(err_name).unlink(missing_ok=True)
+            shutil.rmtree(claims_dir, ignore_errors=True)
             return None
-        return cls(proc, Path(err_name))
+        return cls(proc, Path(err_name), claims_dir)
 
     def wait_for(self, ready: str) -> None:
         """Until the helper prints ``ready`` (its part is cached) or ends (then numba compiles what is missing)."""
@@ -197,10 +231,11 @@ class _Helper:
             if self.proc.stdout is not None:
                 self.proc.stdout.close()
             self.err_path.unlink(missing_ok=True)
+            shutil.rmtree(self.claims_dir, ignore_errors=True)
 
 
 def _helper_main() -> int:
-    compile_physics()
+    compile_physics(os.environ.get(CLAIMS_ENV))
     print(PHYSICS_READY, flush=True)
     return 0
 
