@@ -101,3 +101,21 @@ def test_midpoint_cost_budget():
     print(f"midpoint cost: {s}")
     assert s.steps == 1000 and s.rejected == 0
     assert s.iterations <= 3 * s.steps and s.force_evaluations == s.iterations
+
+
+def test_a_given_initial_acceleration_is_the_stepper_s_own():
+    """``a0`` (what the warm-up gives to build a stepper without the physics) is used as given: the computed
+    one, given back, steps the same trajectory bit for bit."""
+    from liftsim_ros.physics.warm_up import warm_model
+
+    model, inputs = warm_model()
+    q0 = np.full(model.n_dof, 1e-3)  # (displaced, so the acceleration at the start is not zero)
+    computed = ModalStepper(model, inputs, q0=q0, kernel="numba")
+    assert np.any(computed.last_acc != 0.0)
+    given = ModalStepper(model, inputs, q0=q0, kernel="numba", a0=computed.last_acc.copy())
+    shifted = ModalStepper(model, inputs, q0=q0, kernel="numba", a0=computed.last_acc + 1e-3)
+    np.testing.assert_array_equal(shifted.last_acc, computed.last_acc + 1e-3)
+    for s in (computed, given, shifted):
+        s.advance_to(1.0)
+    np.testing.assert_array_equal(given.q, computed.q)
+    assert not np.array_equal(shifted.q, computed.q)

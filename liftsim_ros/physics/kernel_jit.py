@@ -13,12 +13,20 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numba
+from numba.core.errors import NumbaExperimentalFeatureWarning
 
 _COMMON: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"}
 _NO_CFUNC: dict[str, Any] = {"no_cfunc_wrapper": True}  # (a numba option its type stubs do not list)
+
+# the steps call the rope physics through first-class functions (:mod:`.kernel_table`), which numba marks
+# experimental and warns about at every compilation that uses them; the kernel's tests hold those paths
+# to the numpy reference, so the warning is known and says nothing more
+warnings.filterwarnings("ignore", message="First-class function type feature is experimental",
+                        category=NumbaExperimentalFeatureWarning)  # fmt: skip
 
 jit = numba.njit(**_COMMON, **_NO_CFUNC)
 jit_sum = numba.njit(**_COMMON, **_NO_CFUNC, fastmath={"reassoc", "contract"})
