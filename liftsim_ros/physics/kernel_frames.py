@@ -101,8 +101,6 @@ def frame_spec(inputs: object) -> FrameData | None:
     )  # fmt: skip
 
 
-
-
 @_jit
 def _shape(fd: FrameData, s: float) -> tuple[float, float, float]:
     """ψ, ψ', ψ'' at s = z/H (0 at and below the ground), as the Python mode shapes."""

@@ -132,8 +132,6 @@ def sway_data(sway: object) -> SwayData | None:
     )  # fmt: skip
 
 
-
-
 @_jit
 def drive_sample(dd: DriveData, t: float, out: Array) -> None:
     """[pos, v, a, jerk] at t into ``out``, as the profile's ``sample``."""
@@ -300,11 +298,16 @@ def compile_step(d: object) -> None:
         modal_step.compile(sig)
 
 
+def arg_types(args: tuple[Any, ...]) -> tuple[types.Type, ...]:
+    """The numba types of ``args``; an argument given as a numba type stands for itself."""
+    return tuple(a if isinstance(a, types.Type) else numba.typeof(a) for a in args)
+
+
 def compile_advance(*args: Any) -> Any:
     """:func:`modal_advance` compiled (or loaded from numba's cache) for these arguments' types (its arguments
     after ``step``; an argument may be given as its numba type): its compiled entry point. Needs no compiled
     modal step and no physics table."""
-    argtypes = tuple(a if isinstance(a, types.Type) else numba.typeof(a) for a in args)
+    argtypes = arg_types(args)
     key = (step_type(argtypes[0]), *argtypes)
     cres: Any = modal_advance.overloads.get(key)
     if cres is None:

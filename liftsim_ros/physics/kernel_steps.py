@@ -57,7 +57,6 @@ Nodes = tuple[Array, Array, Array]
 CODE_ACCEPTED, CODE_TOO_INACCURATE, CODE_NOT_CONVERGED, CODE_NON_FINITE, CODE_NOT_POSITIVE = range(5)
 
 
-
 # ---- eigen-decomposition, warm-started -----------------------------------------------------
 @_jit
 def jacobi_update(A: Array, U0: Array, tol: float, max_sweeps: int | np.int64) -> tuple[Array, Array, int]:

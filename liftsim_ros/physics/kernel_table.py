@@ -77,30 +77,22 @@ _THREE2, _THREE1 = types.UniTuple(_A2, 3), types.UniTuple(_A1, 3)
 #: the energy balance over a step: (a rope slack, residual J, energy J, work J)
 _BALANCE = types.Tuple((_B, _F, _F, _F))
 
-#: each entry: (name, its numba function type); the kernel function of that name fills it
-TABLE_FIELDS: tuple[tuple[str, types.FunctionType], ...] = (
-    ("assemble", types.FunctionType(MATS_TYPE(_D, _A2, _array(4), _F, _A2, _A1, _AI))),
-    ("residual_force", types.FunctionType(_A1(_D, _A2, _A2, _A2, _A2, _A1, _A1, _A1, _A1))),
-    ("nonlinear_jacobian", types.FunctionType(_A2(_D, _A2, _A1, _A1))),
-    ("nonlinear_force", types.FunctionType(_A1(_D, _A2, _A1, _A1))),
-    ("tension_totals", types.FunctionType(_A1(_D, _A2, _A1, _A1))),
-    ("step_balance", types.FunctionType(_BALANCE(_D, _array(3), *(_THREE2,) * 3, *(_THREE1,) * 4, _F))),
-    ("block_eigh", types.FunctionType(types.Tuple((_A1, _A2))(_A2, _A2, _AI, _AI))),
-    ("generalized_eigh", types.FunctionType(types.Tuple((_A1, _A2, _A2, _I))(_A2, _A2, _A2, _B, _F, _I))),
+#: each entry: the kernel function and its numba function type
+_ENTRIES: tuple[tuple[Any, types.FunctionType], ...] = (
+    (assemble, types.FunctionType(MATS_TYPE(_D, _A2, _array(4), _F, _A2, _A1, _AI))),
+    (residual_force, types.FunctionType(_A1(_D, _A2, _A2, _A2, _A2, _A1, _A1, _A1, _A1))),
+    (nonlinear_jacobian, types.FunctionType(_A2(_D, _A2, _A1, _A1))),
+    (nonlinear_force, types.FunctionType(_A1(_D, _A2, _A1, _A1))),
+    (tension_totals, types.FunctionType(_A1(_D, _A2, _A1, _A1))),
+    (step_balance, types.FunctionType(_BALANCE(_D, _array(3), *(_THREE2,) * 3, *(_THREE1,) * 4, _F))),
+    (block_eigh, types.FunctionType(types.Tuple((_A1, _A2))(_A2, _A2, _AI, _AI))),
+    (generalized_eigh, types.FunctionType(types.Tuple((_A1, _A2, _A2, _I))(_A2, _A2, _A2, _B, _F, _I))),
 )
+#: (name, numba function type) of each field: the name is its function's
+TABLE_FIELDS: tuple[tuple[str, types.FunctionType], ...] = tuple((fn.py_func.__name__, ft) for fn, ft in _ENTRIES)
+_FUNCTIONS: dict[str, Any] = {fn.py_func.__name__: fn for fn, _ in _ENTRIES}
 structref.define_boxing(PhysicsTableType, PhysicsTable)
 TABLE_TYPE = PhysicsTableType(list(TABLE_FIELDS))
-
-_FUNCTIONS: dict[str, Any] = {
-    "assemble": assemble,
-    "residual_force": residual_force,
-    "nonlinear_jacobian": nonlinear_jacobian,
-    "nonlinear_force": nonlinear_force,
-    "tension_totals": tension_totals,
-    "step_balance": step_balance,
-    "block_eigh": block_eigh,
-    "generalized_eigh": generalized_eigh,
-}
 
 
 @jit_constructor
@@ -120,6 +112,8 @@ def _new_table(
     return t
 
 
+#: the constructor's argument types (the fields', in order)
+_TABLE_ARGS = tuple(ft for _, ft in TABLE_FIELDS)
 _table: PhysicsTable | None = None
 
 
@@ -147,9 +141,8 @@ def compile_table(names: tuple[str, ...] | None = None) -> None:
     for name, _ in TABLE_FIELDS:
         if names is None or name in names:
             compile_entry(name)
-    args = tuple(ft for _, ft in TABLE_FIELDS)
-    if args not in _new_table.overloads:
-        _new_table.compile(TABLE_TYPE(*args))
+    if _TABLE_ARGS not in _new_table.overloads:
+        _new_table.compile(TABLE_TYPE(*_TABLE_ARGS))
 
 
 def physics_table() -> PhysicsTable:
@@ -157,6 +150,6 @@ def physics_table() -> PhysicsTable:
     global _table
     if _table is None:
         compile_table()
-        cres: Any = _new_table.overloads[tuple(ft for _, ft in TABLE_FIELDS)]
-        _table = cres.entry_point(*(_FUNCTIONS[name] for name, _ in TABLE_FIELDS))
+        cres: Any = _new_table.overloads[_TABLE_ARGS]
+        _table = cres.entry_point(*(fn for fn, _ in _ENTRIES))
     return _table

@@ -29,7 +29,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -154,7 +154,7 @@ def compile_steps(model: RopeCarModel, inputs: LiftInputs, claims_dir: str | Non
     from liftsim_ros.physics import kernel_frames as kf
     from liftsim_ros.physics import kernel_loop as kl
     from liftsim_ros.physics import kernel_steps as ks
-    from liftsim_ros.physics.kernel_table import TABLE_TYPE, compile_entry
+    from liftsim_ros.physics.kernel_table import TABLE_TYPE, compile_table
     from liftsim_ros.physics.modal_stepper import ModalStepper
 
     cm = k.CompiledModel(model)
@@ -165,24 +165,15 @@ def compile_steps(model: RopeCarModel, inputs: LiftInputs, claims_dir: str | Non
     fb, xi, car = k.frame_block(inputs.frame(0.0))
     q = np.zeros(n)
     state = (cm.cv, cm.cv_len, cm.cv_state, q, q)
-    _compile_for(ks.acceleration, cm.data, TABLE_TYPE, fb, xi, car, *state)
-    _compile_for(ks.midpoint_step, cm.data, TABLE_TYPE, fb, xi, car, *state, q, 0.01, 1e-10, 8)
+    ks.acceleration.compile(kl.arg_types((cm.data, TABLE_TYPE, fb, xi, car, *state)))
+    ks.midpoint_step.compile(kl.arg_types((cm.data, TABLE_TYPE, fb, xi, car, *state, q, 0.01, 1e-10, 8)))
     # the per-step path's frames (the loop samples its own)
     fd = inputs.frame_data()
     if fd is not None:
         kf.frame_blocks(fd, np.zeros((3, 4)), np.zeros((3, 2, 3)))
     if claim(claims_dir):
         _log.debug("compile: the caller takes %s", ", ".join(SHARED_ENTRIES))
-        for name in SHARED_ENTRIES:
-            compile_entry(name)
-
-
-def _compile_for(fn: Any, *args: Any) -> None:
-    """Compile the numba function ``fn`` for these arguments' types (an argument may be given as its type)."""
-    import numba
-    from numba.core import types
-
-    fn.compile(tuple(a if isinstance(a, types.Type) else numba.typeof(a) for a in args))
+        compile_table(SHARED_ENTRIES)
 
 
 class _Helper:
